@@ -1,0 +1,391 @@
+//! Lane packs: W runs' values of one quantity side by side, with the element-wise
+//! arithmetic, comparisons and selects the lockstep integrator is written in.
+//!
+//! Every operation is a loop over a fixed-size array marked `#[inline(always)]`,
+//! so inside a function compiled for AVX-512 or AVX2 (see `lockstep::dispatch`)
+//! each becomes one or two vector instructions. The integrator reads like the
+//! WGSL kernel, one lane's scalar code, with `select` where the kernel has it.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// The element type of a pack: f32 or f64.
+pub trait Element:
+    Copy
+    + Default
+    + PartialOrd
+    + Send
+    + Sync
+    + std::fmt::Debug
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + 'static
+{
+    /// The name used in CLI flags and meta files.
+    const NAME: &'static str;
+    fn from_f64(x: f64) -> Self;
+    fn to_f64(self) -> f64;
+    fn sqrt(self) -> Self;
+    fn max(self, o: Self) -> Self;
+    fn min(self, o: Self) -> Self;
+    fn abs(self) -> Self;
+    fn is_finite(self) -> bool;
+    fn exp(self) -> Self;
+}
+
+/// e^x for x ≤ 0 (clamped below): Cody–Waite reduction x = n·ln2 + r, |r| ≤ ln2/2,
+/// a Taylor polynomial for e^r and 2^n built from the exponent bits. Branch-free,
+/// so it vectorises; relative error below 2 ulp of the type.
+macro_rules! exp_impl {
+    ($t:ty, $int:ty, $bits:ty, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, [$($c:expr),*]) => {
+        #[inline(always)]
+        fn exp(self) -> Self {
+            let x = Element::min(Element::max(self, $lo), 0.0);
+            let n = (x * std::f64::consts::LOG2_E as $t + 0.5).floor();
+            let r = (x - n * $ln2_hi) - n * $ln2_lo;
+            let coeffs: &[$t] = &[$($c),*];
+            let mut p: $t = 0.0;
+            for &c in coeffs.iter().rev() {
+                p = p * r + c;
+            }
+            let scale = <$t>::from_bits((((n as $int) + $bias) as $bits) << $mant);
+            p * scale
+        }
+    };
+}
+
+impl Element for f32 {
+    const NAME: &'static str = "f32";
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        if self > o { self } else { o }
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        if self < o { self } else { o }
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> bool {
+        f32::is_finite(self)
+    }
+    exp_impl!(
+        f32,
+        i32,
+        u32,
+        23,
+        127,
+        -87.0,
+        0.693_145_75,
+        1.428_606_8e-6,
+        [
+            1.0,
+            1.0,
+            0.5,
+            1.0 / 6.0,
+            1.0 / 24.0,
+            1.0 / 120.0,
+            1.0 / 720.0,
+            1.0 / 5040.0
+        ]
+    );
+}
+
+impl Element for f64 {
+    const NAME: &'static str = "f64";
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        if self > o { self } else { o }
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        if self < o { self } else { o }
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+    exp_impl!(
+        f64,
+        i64,
+        u64,
+        52,
+        1023,
+        -708.0,
+        6.931_471_803_691_238e-1,
+        1.908_214_929_270_587_7e-10,
+        [
+            1.0,
+            1.0,
+            0.5,
+            1.0 / 6.0,
+            1.0 / 24.0,
+            1.0 / 120.0,
+            1.0 / 720.0,
+            1.0 / 5040.0,
+            1.0 / 40320.0,
+            1.0 / 362880.0,
+            1.0 / 3628800.0,
+            1.0 / 39916800.0,
+            1.0 / 479001600.0
+        ]
+    );
+}
+
+/// W values of one quantity, one per lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pack<E, const W: usize>(pub [E; W]);
+
+/// W booleans, one per lane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Mask<const W: usize>(pub [bool; W]);
+
+impl<E: Element, const W: usize> Default for Pack<E, W> {
+    fn default() -> Self {
+        Pack([E::default(); W])
+    }
+}
+
+impl<E: Element, const W: usize> Pack<E, W> {
+    #[inline(always)]
+    pub fn splat(x: E) -> Self {
+        Pack([x; W])
+    }
+    #[inline(always)]
+    pub fn from_f64(x: f64) -> Self {
+        Pack([E::from_f64(x); W])
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(E) -> E) -> Self {
+        let mut out = self.0;
+        for v in out.iter_mut() {
+            *v = f(*v);
+        }
+        Pack(out)
+    }
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(E, E) -> E) -> Self {
+        let mut out = self.0;
+        for (v, w) in out.iter_mut().zip(o.0) {
+            *v = f(*v, w);
+        }
+        Pack(out)
+    }
+    #[inline(always)]
+    fn cmp(self, o: Self, f: impl Fn(E, E) -> bool) -> Mask<W> {
+        let mut out = [false; W];
+        for i in 0..W {
+            out[i] = f(self.0[i], o.0[i]);
+        }
+        Mask(out)
+    }
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        self.map(E::sqrt)
+    }
+    #[inline(always)]
+    pub fn exp(self) -> Self {
+        self.map(E::exp)
+    }
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        self.map(E::abs)
+    }
+    #[inline(always)]
+    pub fn max(self, o: Self) -> Self {
+        self.zip(o, E::max)
+    }
+    #[inline(always)]
+    pub fn min(self, o: Self) -> Self {
+        self.zip(o, E::min)
+    }
+    /// clamp(x, lo, hi) as WGSL defines it: min(max(x, lo), hi).
+    #[inline(always)]
+    pub fn clamp(self, lo: Self, hi: Self) -> Self {
+        self.max(lo).min(hi)
+    }
+    #[inline(always)]
+    pub fn lt(self, o: Self) -> Mask<W> {
+        self.cmp(o, |a, b| a < b)
+    }
+    #[inline(always)]
+    pub fn le(self, o: Self) -> Mask<W> {
+        self.cmp(o, |a, b| a <= b)
+    }
+    #[inline(always)]
+    pub fn gt(self, o: Self) -> Mask<W> {
+        self.cmp(o, |a, b| a > b)
+    }
+    #[inline(always)]
+    pub fn eq(self, o: Self) -> Mask<W> {
+        self.cmp(o, |a, b| a == b)
+    }
+    #[inline(always)]
+    pub fn ne(self, o: Self) -> Mask<W> {
+        self.cmp(o, |a, b| a != b)
+    }
+    #[inline(always)]
+    pub fn is_finite(self) -> Mask<W> {
+        let mut out = [false; W];
+        for i in 0..W {
+            out[i] = self.0[i].is_finite();
+        }
+        Mask(out)
+    }
+    /// WGSL's select(f, t, c): t where c, else f.
+    #[inline(always)]
+    pub fn select(c: Mask<W>, t: Self, f: Self) -> Self {
+        let mut out = f.0;
+        for i in 0..W {
+            if c.0[i] {
+                out[i] = t.0[i];
+            }
+        }
+        Pack(out)
+    }
+}
+
+impl<const W: usize> Mask<W> {
+    #[inline(always)]
+    pub fn splat(b: bool) -> Self {
+        Mask([b; W])
+    }
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.0.iter().any(|b| *b)
+    }
+}
+
+macro_rules! binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl<E: Element, const W: usize> $tr for Pack<E, W> {
+            type Output = Self;
+            #[inline(always)]
+            fn $f(self, o: Self) -> Self {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+binop!(Add, add, +);
+binop!(Sub, sub, -);
+binop!(Mul, mul, *);
+binop!(Div, div, /);
+
+impl<E: Element, const W: usize> AddAssign for Pack<E, W> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+impl<E: Element, const W: usize> Neg for Pack<E, W> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(|a| -a)
+    }
+}
+
+impl<const W: usize> BitAnd for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        let mut out = self.0;
+        for (a, b) in out.iter_mut().zip(o.0) {
+            *a &= b;
+        }
+        Mask(out)
+    }
+}
+
+impl<const W: usize> BitOr for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        let mut out = self.0;
+        for (a, b) in out.iter_mut().zip(o.0) {
+            *a |= b;
+        }
+        Mask(out)
+    }
+}
+
+impl<const W: usize> Not for Mask<W> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        let mut out = self.0;
+        for a in out.iter_mut() {
+            *a = !*a;
+        }
+        Mask(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_is_accurate_over_its_range() {
+        let mut worst32 = 0.0f64;
+        let mut worst64 = 0.0f64;
+        for i in 0..=20_000 {
+            let x = -80.0 * i as f64 / 20_000.0;
+            let e = x.exp();
+            worst64 = worst64.max(((Element::exp(x) - e) / e).abs());
+            let x32 = x as f32;
+            let e32 = (x32 as f64).exp();
+            worst32 = worst32.max(((Element::exp(x32) as f64 - e32) / e32).abs());
+        }
+        assert!(worst64 < 4.0 * f64::EPSILON, "f64 exp error {worst64}");
+        assert!(
+            worst32 < 4.0 * f32::EPSILON as f64,
+            "f32 exp error {worst32}"
+        );
+    }
+
+    #[test]
+    fn select_and_compare() {
+        let a = Pack::<f32, 4>([1.0, -2.0, 3.0, 0.0]);
+        let z = Pack::splat(0.0);
+        let m = a.lt(z);
+        assert_eq!(m, Mask([false, true, false, false]));
+        assert_eq!(Pack::select(m, z, a), Pack([1.0, 0.0, 3.0, 0.0]));
+        assert_eq!(a.max(z).0, [1.0, 0.0, 3.0, 0.0]);
+    }
+}

@@ -1,0 +1,789 @@
+//! The lockstep integrator: classical RK4 at fixed dt over groups of W lanes
+//! (runs) in lane packs, with the clutch mode logic at step ends (MODEL.md §8)
+//! and the in-run accumulators of §9 updated as it goes. No trajectory is
+//! stored and nothing is allocated inside the step loop.
+//!
+//! This is the CPU twin of `shaders/drivetrain.wgsl`: one lane here is one
+//! invocation there, statement by statement, with `select` for every branch.
+//! Batches live in flat arrays of groups (array-of-structures-of-packs), one
+//! group per rayon task; a group runs any span of steps (`advance`) so the time
+//! span can be chunked like the GPU's dispatches.
+
+use rayon::prelude::*;
+
+use super::lanes::{Element, Mask, Pack};
+use crate::metrics::{Outcome, SignalSummary, StatusFlags, WindowSummary, windows_of};
+use crate::model::rhs::sig;
+use crate::model::{Model, ix};
+
+/// Per-lane constants, precomputed in f64 on the host and rounded once.
+#[derive(Clone, Copy, Debug)]
+struct Consts<E, const W: usize> {
+    inv_speed_rated: Pack<E, W>,
+    overspeed: Pack<E, W>,
+    p1: Pack<E, W>,
+    p2: Pack<E, W>,
+    p3: Pack<E, W>,
+    torque_rated: Pack<E, W>,
+    inv_lag: Pack<E, W>,
+    inv_je: Pack<E, W>,
+    k_in: Pack<E, W>,
+    c_in: Pack<E, W>,
+    inv_ip: Pack<E, W>,
+    k_m: Pack<E, W>,
+    c_m: Pack<E, W>,
+    inv_ir: Pack<E, W>,
+    /// Aerodynamics (a = 2ρA): 1/(2a), 4a, a·v_c, K R²/2, K R³/3, K_d R⁴/4.
+    aero_inv_2a: Pack<E, W>,
+    aero_4a: Pack<E, W>,
+    aero_a_vc: Pack<E, W>,
+    k_r2_half: Pack<E, W>,
+    k_r3_third: Pack<E, W>,
+    kd_r4_quarter: Pack<E, W>,
+    a1: [Pack<E, W>; 2],
+    a2: [Pack<E, W>; 2],
+    /// M⁻¹ (symmetric): m00, m01, m11.
+    minv: [Pack<E, W>; 3],
+    /// M⁻¹a2 and 1/(a2ᵀM⁻¹a2).
+    minv_a2: [Pack<E, W>; 2],
+    inv_a2_minv_a2: Pack<E, W>,
+    k_o: Pack<E, W>,
+    k_o3: Pack<E, W>,
+    c_o: Pack<E, W>,
+    mu_d: Pack<E, W>,
+    mu_s: Pack<E, W>,
+    piston_area: Pack<E, W>,
+    return_force: Pack<E, W>,
+    /// r_e·n.
+    radius_faces: Pack<E, W>,
+    pressure_max: Pack<E, W>,
+    fuel_low: Pack<E, W>,
+    fuel_step: Pack<E, W>,
+    theta_low: Pack<E, W>,
+    theta_step: Pack<E, W>,
+    /// Ramp starts t0 = n0·dt + f0 (n0 whole, |f0| ≤ dt/2) as n0 and f0, so that
+    /// t − t0 = (k − n0)·dt − f0 is exact in f32 up to the last rounding (k·dt
+    /// itself would carry an error of ulp(60 s) ≈ 4e-6 s, 0.4 % of a step).
+    /// Order: up fue1, fue2, hyd, pit1, pit2; down fue1, fue2, hyd, pit1, pit2.
+    start_step: [Pack<E, W>; 10],
+    start_frac: [Pack<E, W>; 10],
+    dt: Pack<E, W>,
+    /// 1/duration: up fue, up hyd, up pit, down.
+    inv_dur: [Pack<E, W>; 4],
+    kappa: Pack<E, W>,
+    /// 1/(1 − e^(−κ)), 0 where κ = 0 (then the linear ramp is used).
+    inv_exp_den: Pack<E, W>,
+}
+
+/// The 11 continuous states and the clutch mode m ∈ {−1, 0, 1}.
+#[derive(Clone, Copy, Debug)]
+struct State<E, const W: usize> {
+    y: [Pack<E, W>; ix::N],
+    /// Compensated (Kahan) summation: the part of each update that rounding
+    /// dropped, added back next step. In f32 a rotor-speed update (≈ 3e-3 rad/s
+    /// on 36 rad/s) would otherwise lose ulp/2 ≈ 1e-6 every step, and increments
+    /// below half an ulp would vanish, stalling each state ~2e-3 rad/s short of
+    /// its equilibrium.
+    carry: [Pack<E, W>; ix::N],
+    mode: Pack<E, W>,
+}
+
+/// The controls of MODEL.md §6 at one time.
+#[derive(Clone, Copy)]
+struct Controls<E, const W: usize> {
+    fuel1: Pack<E, W>,
+    fuel2: Pack<E, W>,
+    pressure: Pack<E, W>,
+    normal: Pack<E, W>,
+    theta1: Pack<E, W>,
+    theta2: Pack<E, W>,
+}
+
+/// The in-run accumulators of §9 and §10 for one group.
+#[derive(Clone, Copy, Debug)]
+struct Accumulators<E, const W: usize> {
+    first: [[Pack<E, W>; sig::N]; 2],
+    last: [[Pack<E, W>; sig::N]; 2],
+    max: [[Pack<E, W>; sig::N]; 2],
+    min: [[Pack<E, W>; sig::N]; 2],
+    rate: [[Pack<E, W>; sig::N]; 2],
+    prev: [Pack<E, W>; sig::N],
+    /// lock, unlock, engage, release: first step-end time in the window, NaN if none.
+    events: [[Pack<E, W>; 4]; 2],
+    clutch_energy: [Pack<E, W>; 2],
+    non_finite: Mask<W>,
+    overspeed: Mask<W>,
+    mode_at_up_end: Pack<E, W>,
+    delta_at_down_end: Pack<E, W>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Group<E, const W: usize> {
+    c: Consts<E, W>,
+    s: State<E, W>,
+    acc: Accumulators<E, W>,
+}
+
+/// What every lane of a batch shares: the step, the step count, the windows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Grid {
+    dt: f64,
+    steps: usize,
+    windows: [(usize, usize); 2],
+}
+
+/// Why a set of runs cannot share one lockstep batch.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error(
+    "run {run}: {what} differs from run 0's; runs in one lockstep batch share sim.dt, sim.t_end and the windows"
+)]
+pub struct GridMismatch {
+    pub run: usize,
+    pub what: &'static str,
+}
+
+/// A batch of runs advanced together, in precision E with W lanes per group.
+pub struct Lockstep<E: Element, const W: usize> {
+    groups: Vec<Group<E, W>>,
+    runs: usize,
+    grid: Grid,
+    /// Steps taken so far.
+    k: usize,
+}
+
+impl<E: Element, const W: usize> Lockstep<E, W> {
+    /// Sets every run at its initial state (MODEL.md §5).
+    pub fn new(models: &[Model]) -> Result<Self, GridMismatch> {
+        assert!(!models.is_empty(), "a batch needs at least one run");
+        let p0 = &models[0].params;
+        let grid = Grid {
+            dt: p0.dt,
+            steps: p0.steps(),
+            windows: windows_of(p0),
+        };
+        for (run, m) in models.iter().enumerate() {
+            let p = &m.params;
+            if p.dt != p0.dt {
+                return Err(GridMismatch {
+                    run,
+                    what: "sim.dt",
+                });
+            }
+            if p.t_end != p0.t_end {
+                return Err(GridMismatch {
+                    run,
+                    what: "sim.t_end",
+                });
+            }
+            if windows_of(p) != grid.windows {
+                return Err(GridMismatch {
+                    run,
+                    what: "windows",
+                });
+            }
+        }
+        let groups = models
+            .chunks(W)
+            .map(|chunk| {
+                // Padding lanes repeat the chunk's last run; their results are dropped.
+                let lane = |i: usize| &chunk[i.min(chunk.len() - 1)];
+                Group::new(lane)
+            })
+            .collect();
+        Ok(Lockstep {
+            groups,
+            runs: models.len(),
+            grid,
+            k: 0,
+        })
+    }
+
+    /// The number of steps of the whole span and the steps taken so far.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.k, self.grid.steps)
+    }
+
+    /// Advances every run by up to `steps` steps (not past t_end), in parallel over groups.
+    pub fn advance(&mut self, steps: usize) {
+        let (k0, k1) = (self.k, (self.k + steps).min(self.grid.steps));
+        let grid = self.grid;
+        self.groups
+            .par_iter_mut()
+            .for_each(|g| dispatch::advance(g, &grid, k0, k1));
+        self.k = k1;
+    }
+
+    /// Runs to t_end and reduces every run to its outcome, in run order.
+    pub fn finish(mut self) -> Vec<Outcome> {
+        self.advance(self.grid.steps - self.k);
+        let grid = self.grid;
+        let mut out = Vec::with_capacity(self.runs);
+        for g in &mut self.groups {
+            g.final_sample(&grid);
+            for lane in 0..W {
+                if out.len() < self.runs {
+                    out.push(g.outcome(lane));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Runs every model to t_end in one batch.
+pub fn run<E: Element, const W: usize>(models: &[Model]) -> Result<Vec<Outcome>, GridMismatch> {
+    Ok(Lockstep::<E, W>::new(models)?.finish())
+}
+
+/// Runs one model in lockstep (lane 0 of a group), calling `trace(k, signals)`
+/// at every sample: the `simulate --trace` path.
+pub fn run_traced<E: Element, const W: usize>(
+    model: &Model,
+    mut trace: impl FnMut(usize, [f64; sig::N]),
+) -> Outcome {
+    let mut g = Group::<E, W>::new(|_| model);
+    let p = &model.params;
+    let grid = Grid {
+        dt: p.dt,
+        steps: p.steps(),
+        windows: windows_of(p),
+    };
+    let mut sched = g.controls(0);
+    for k in 0..grid.steps {
+        let signals = g.step(&grid, k, &mut sched);
+        trace(k, signals.map(|s| s.0[0].to_f64()));
+    }
+    let signals = g.final_sample(&grid);
+    trace(grid.steps, signals.map(|s| s.0[0].to_f64()));
+    g.outcome(0)
+}
+
+/// Runtime choice of the widest vector instructions the processor has: the same
+/// generic step loop compiled three times (AVX-512, AVX2+FMA, baseline). No
+/// floating-point contraction happens in any of them, so all three give the
+/// same bits.
+mod dispatch {
+    use super::{Element, Grid, Group};
+
+    pub(super) fn advance<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k0: usize,
+        k1: usize,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+            {
+                // SAFETY: the features were detected on this processor.
+                return unsafe { advance_avx512(g, grid, k0, k1) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { advance_avx2(g, grid, k0, k1) };
+            }
+        }
+        g.advance(grid, k0, k1)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
+    unsafe fn advance_avx512<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k0: usize,
+        k1: usize,
+    ) {
+        g.advance(grid, k0, k1)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx")]
+    unsafe fn advance_avx2<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k0: usize,
+        k1: usize,
+    ) {
+        g.advance(grid, k0, k1)
+    }
+}
+
+type P<E, const W: usize> = Pack<E, W>;
+
+impl<E: Element, const W: usize> Group<E, W> {
+    fn new<'a>(lane: impl Fn(usize) -> &'a Model) -> Self {
+        let start = |m: &Model, i: usize| {
+            let p = &m.params;
+            [
+                p.up_fue1_start,
+                p.up_fue2_start,
+                p.up_hyd_start,
+                p.up_pit1_start,
+                p.up_pit2_start,
+                p.down_fue1_start,
+                p.down_fue2_start,
+                p.down_hyd_start,
+                p.down_pit1_start,
+                p.down_pit2_start,
+            ][i]
+        };
+        let f = |g: &dyn Fn(&Model) -> f64| {
+            let mut v = [E::default(); W];
+            for (i, x) in v.iter_mut().enumerate() {
+                *x = E::from_f64(g(lane(i)));
+            }
+            Pack(v)
+        };
+        let c = Consts {
+            inv_speed_rated: f(&|m| 1.0 / m.params.speed_rated),
+            overspeed: f(&|m| 2.0 * m.params.speed_rated),
+            p1: f(&|m| m.params.p1),
+            p2: f(&|m| m.params.p2),
+            p3: f(&|m| m.params.p3),
+            torque_rated: f(&|m| m.derived.torque_rated),
+            inv_lag: f(&|m| 1.0 / m.params.engine_lag),
+            inv_je: f(&|m| 1.0 / m.params.engine_inertia),
+            k_in: f(&|m| m.params.shaft_stiffness),
+            c_in: f(&|m| m.params.shaft_damping),
+            inv_ip: f(&|m| 1.0 / m.params.mast_ratio),
+            k_m: f(&|m| m.params.mast_stiffness),
+            c_m: f(&|m| m.params.mast_damping),
+            inv_ir: f(&|m| 1.0 / m.params.rotor_inertia),
+            aero_inv_2a: f(&|m| 1.0 / (4.0 * m.params.rho * m.derived.rotor.area)),
+            aero_4a: f(&|m| 8.0 * m.params.rho * m.derived.rotor.area),
+            aero_a_vc: f(&|m| 2.0 * m.params.rho * m.derived.rotor.area * m.params.climb_speed),
+            k_r2_half: f(&|m| m.derived.rotor.k * m.params.radius.powi(2) / 2.0),
+            k_r3_third: f(&|m| m.derived.rotor.k * m.params.radius.powi(3) / 3.0),
+            kd_r4_quarter: f(&|m| m.derived.rotor.k_d * m.params.radius.powi(4) / 4.0),
+            a1: [f(&|m| m.derived.a1.x), f(&|m| m.derived.a1.y)],
+            a2: [f(&|m| m.derived.a2.x), f(&|m| m.derived.a2.y)],
+            minv: [
+                f(&|m| m.derived.mass_inv.x_axis.x),
+                f(&|m| m.derived.mass_inv.y_axis.x),
+                f(&|m| m.derived.mass_inv.y_axis.y),
+            ],
+            minv_a2: [f(&|m| m.derived.minv_a2.x), f(&|m| m.derived.minv_a2.y)],
+            inv_a2_minv_a2: f(&|m| 1.0 / m.derived.a2_minv_a2),
+            k_o: f(&|m| m.params.owc_stiffness),
+            k_o3: f(&|m| m.params.owc_stiffness_cubic),
+            c_o: f(&|m| m.params.owc_damping),
+            mu_d: f(&|m| m.params.mu_dynamic),
+            mu_s: f(&|m| m.params.mu_static),
+            piston_area: f(&|m| m.params.piston_area),
+            return_force: f(&|m| m.params.return_force),
+            radius_faces: f(&|m| m.params.clutch_radius * m.params.faces),
+            pressure_max: f(&|m| m.params.pressure_max),
+            fuel_low: f(&|m| m.derived.low.fuel),
+            fuel_step: f(&|m| m.derived.high.fuel - m.derived.low.fuel),
+            theta_low: f(&|m| m.derived.low.theta),
+            theta_step: f(&|m| m.derived.high.theta - m.derived.low.theta),
+            start_step: std::array::from_fn(|i| f(&|m| (start(m, i) / m.params.dt).round())),
+            start_frac: std::array::from_fn(|i| {
+                f(&|m| {
+                    let t0 = start(m, i);
+                    t0 - (t0 / m.params.dt).round() * m.params.dt
+                })
+            }),
+            dt: f(&|m| m.params.dt),
+            inv_dur: [
+                f(&|m| 1.0 / m.params.up_fue_duration),
+                f(&|m| 1.0 / m.params.up_hyd_duration),
+                f(&|m| 1.0 / m.params.up_pit_duration),
+                f(&|m| 1.0 / m.params.down_duration),
+            ],
+            kappa: f(&|m| m.params.up_hyd_steepness),
+            inv_exp_den: f(&|m| {
+                let k = m.params.up_hyd_steepness;
+                if k == 0.0 {
+                    0.0
+                } else {
+                    1.0 / (-(-k).exp_m1())
+                }
+            }),
+        };
+        let mut y = [Pack::default(); ix::N];
+        for (i, v) in y.iter_mut().enumerate() {
+            *v = f(&|m| m.derived.initial_state(&m.params)[i]);
+        }
+        let nan = Pack::splat(E::from_f64(f64::NAN));
+        let zero = [[Pack::default(); sig::N]; 2];
+        Group {
+            c,
+            s: State {
+                y,
+                carry: [Pack::default(); ix::N],
+                mode: Pack::from_f64(-1.0),
+            },
+            acc: Accumulators {
+                first: zero,
+                last: zero,
+                max: zero,
+                min: zero,
+                rate: zero,
+                prev: [Pack::default(); sig::N],
+                events: [[nan; 4]; 2],
+                clutch_energy: [Pack::default(); 2],
+                non_finite: Mask::splat(false),
+                overspeed: Mask::splat(false),
+                mode_at_up_end: nan,
+                delta_at_down_end: nan,
+            },
+        }
+    }
+
+    /// ramp(t; t0, d) = clamp((t − t0)/d, 0, 1) for ramp `i` at t = kf·dt, with 1/d precomputed.
+    #[inline(always)]
+    fn ramp(&self, kf: P<E, W>, i: usize, inv_d: P<E, W>) -> P<E, W> {
+        let c = &self.c;
+        let since = (kf - c.start_step[i]) * c.dt - c.start_frac[i];
+        (since * inv_d).clamp(P::from_f64(0.0), P::from_f64(1.0))
+    }
+
+    /// MODEL.md §6 at t = kf·dt, kf a whole or half step index.
+    #[inline(always)]
+    fn controls_at(&self, kf: P<E, W>) -> Controls<E, W> {
+        let c = &self.c;
+        let zero = P::from_f64(0.0);
+        let ramp = |t: P<E, W>, i: usize, inv_d: P<E, W>| self.ramp(t, i, inv_d);
+        let t = kf;
+        let fuel = |up: usize, down: usize| {
+            c.fuel_low + c.fuel_step * (ramp(t, up, c.inv_dur[0]) - ramp(t, down, c.inv_dur[3]))
+        };
+        let pitch = |up: usize, down: usize| {
+            c.theta_low + c.theta_step * (ramp(t, up, c.inv_dur[2]) - ramp(t, down, c.inv_dur[3]))
+        };
+        // exp_ramp(t; t0, d, κ) = (1 − e^(−κ s))/(1 − e^(−κ)), s = ramp; linear where κ = 0.
+        let s = ramp(t, 2, c.inv_dur[1]);
+        let curved = (P::from_f64(1.0) - (-c.kappa * s).exp()) * c.inv_exp_den;
+        let rise = P::select(c.kappa.gt(zero), curved, s);
+        let pressure = c.pressure_max * (rise - ramp(t, 7, c.inv_dur[3])).max(zero);
+        // N = max(0, A_p·p − F_ret)·r_e·n.
+        let normal = (c.piston_area * pressure - c.return_force).max(zero) * c.radius_faces;
+        Controls {
+            fuel1: fuel(0, 5),
+            fuel2: fuel(1, 6),
+            pressure,
+            normal,
+            theta1: pitch(3, 8),
+            theta2: pitch(4, 9),
+        }
+    }
+
+    #[inline(always)]
+    fn controls(&self, k: usize) -> Controls<E, W> {
+        self.controls_at(P::from_f64(k as f64))
+    }
+
+    /// The torques on the planetary apart from the clutch: T_in, T_out, τ_o and
+    /// Q0 = (T_in + a1[0]·τ_o, −T_out + a1[1]·τ_o), plus ω_R1, ω_R2 and δ'.
+    #[inline(always)]
+    fn planetary(&self, y: &[P<E, W>; ix::N]) -> Planetary<E, W> {
+        let c = &self.c;
+        let zero = P::from_f64(0.0);
+        let t_in = c.k_in * y[ix::PHI_IN] + c.c_in * (y[ix::OMEGA_E] - y[ix::OMEGA_S]);
+        let mast_in = y[ix::OMEGA_C] * c.inv_ip;
+        let t_m1 = c.k_m * y[ix::PHI1] + c.c_m * (mast_in - y[ix::OMEGA_M1]);
+        let t_m2 = c.k_m * y[ix::PHI2] + c.c_m * (mast_in - y[ix::OMEGA_M2]);
+        let t_out = (t_m1 + t_m2) * c.inv_ip;
+        let omega_r1 = c.a1[0] * y[ix::OMEGA_S] + c.a1[1] * y[ix::OMEGA_C];
+        let omega_r2 = c.a2[0] * y[ix::OMEGA_S] + c.a2[1] * y[ix::OMEGA_C];
+        let delta = y[ix::DELTA];
+        let engaged = delta.lt(zero);
+        // δ' = ω_R1 if δ < 0 or ω_R1 < 0, else 0.
+        let delta_rate = P::select(engaged | omega_r1.lt(zero), omega_r1, zero);
+        // τ_o = max(0, −(k_o δ + k_o3 δ³) − c_o ω_R1) if δ < 0, else 0.
+        let spring = c.k_o * delta + c.k_o3 * delta * delta * delta;
+        let tau_o = P::select(engaged, (-spring - c.c_o * omega_r1).max(zero), zero);
+        Planetary {
+            t_in,
+            t_m: [t_m1, t_m2],
+            t_out,
+            mast_in,
+            omega_r2,
+            delta_rate,
+            tau_o,
+            q0: [t_in + c.a1[0] * tau_o, -t_out + c.a1[1] * tau_o],
+        }
+    }
+
+    /// λ = −(a2ᵀM⁻¹Q0)/(a2ᵀM⁻¹a2): the friction torque holding ring R2 at rest.
+    #[inline(always)]
+    fn lambda(&self, q0: &[P<E, W>; 2]) -> P<E, W> {
+        let c = &self.c;
+        -(c.minv_a2[0] * q0[0] + c.minv_a2[1] * q0[1]) * c.inv_a2_minv_a2
+    }
+
+    /// MODEL.md §7: the derivatives at (t, y) in mode m, and the signals of §9.
+    #[inline(always)]
+    fn rhs(
+        &self,
+        u: &Controls<E, W>,
+        y: &[P<E, W>; ix::N],
+        mode: P<E, W>,
+    ) -> ([P<E, W>; ix::N], [P<E, W>; sig::N]) {
+        let c = &self.c;
+        let zero = P::from_f64(0.0);
+        // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
+        let w = y[ix::OMEGA_E] * c.inv_speed_rated;
+        let shape = (c.p1 + c.p2 * w - c.p3 * w * w).max(zero);
+        let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
+        let pl = self.planetary(y);
+        let engine_torque = y[ix::TE1] + y[ix::TE2];
+
+        // Rotors (§3): u from a·u² + b·u + c = 0; T and Q from blade elements.
+        let rotor = |theta: P<E, W>, om: P<E, W>| {
+            let b = c.k_r2_half * om - c.aero_a_vc;
+            let cc = c.k_r3_third * theta * om * om;
+            // b² − 4ac with c = −Kθω²R³/3 = −cc.
+            let disc = (b * b + c.aero_4a * cc).max(zero);
+            let inflow = (-b + disc.sqrt()) * c.aero_inv_2a;
+            let thrust = cc - c.k_r2_half * inflow * om;
+            let torque = c.k_r3_third * theta * inflow * om - c.k_r2_half * inflow * inflow
+                + c.kd_r4_quarter * om * om;
+            (thrust, torque)
+        };
+        let (thrust1, q1) = rotor(u.theta1, y[ix::OMEGA_M1]);
+        let (thrust2, q2) = rotor(u.theta2, y[ix::OMEGA_M2]);
+
+        // Friction: slip τ_f = −μ_d·N·m; stuck τ_f = λ.
+        let lambda = self.lambda(&pl.q0);
+        let tau_f = P::select(mode.eq(zero), lambda, -c.mu_d * u.normal * mode);
+        // (ω_S', ω_C') = M⁻¹(Q0 + a2·τ_f).
+        let g0 = pl.q0[0] + c.a2[0] * tau_f;
+        let g1 = pl.q0[1] + c.a2[1] * tau_f;
+
+        let mut d = [zero; ix::N];
+        d[ix::TE1] = (u.fuel1 * full - y[ix::TE1]) * c.inv_lag;
+        d[ix::TE2] = (u.fuel2 * full - y[ix::TE2]) * c.inv_lag;
+        d[ix::OMEGA_E] = (engine_torque - pl.t_in) * c.inv_je;
+        d[ix::PHI_IN] = y[ix::OMEGA_E] - y[ix::OMEGA_S];
+        d[ix::OMEGA_S] = c.minv[0] * g0 + c.minv[1] * g1;
+        d[ix::OMEGA_C] = c.minv[1] * g0 + c.minv[2] * g1;
+        d[ix::DELTA] = pl.delta_rate;
+        d[ix::PHI1] = pl.mast_in - y[ix::OMEGA_M1];
+        d[ix::PHI2] = pl.mast_in - y[ix::OMEGA_M2];
+        d[ix::OMEGA_M1] = (pl.t_m[0] - q1) * c.inv_ir;
+        d[ix::OMEGA_M2] = (pl.t_m[1] - q2) * c.inv_ir;
+
+        let mut s = [zero; sig::N];
+        s[sig::ENGINE_SPEED] = y[ix::OMEGA_E];
+        s[sig::INPUT_TORQUE] = pl.t_in;
+        s[sig::ROTOR_SPEED] = y[ix::OMEGA_M1];
+        s[sig::ROTOR2_SPEED] = y[ix::OMEGA_M2];
+        s[sig::OUTPUT_TORQUE] = pl.t_out;
+        s[sig::FRICTION_TORQUE] = tau_f;
+        s[sig::OWC_TORQUE] = pl.tau_o;
+        s[sig::THRUST] = thrust1 + thrust2;
+        s[sig::RING2_SPEED] = pl.omega_r2;
+        s[sig::PRESSURE] = u.pressure;
+        s[sig::ENGINE_TORQUE] = engine_torque;
+        (d, s)
+    }
+
+    /// Takes sample k of every signal into the window accumulators, and the
+    /// status checks that look at samples.
+    #[inline(always)]
+    fn sample(&mut self, grid: &Grid, k: usize, s: &[P<E, W>; sig::N]) {
+        let a = &mut self.acc;
+        let omega_e = s[sig::ENGINE_SPEED];
+        a.overspeed = a.overspeed | omega_e.gt(self.c.overspeed) | omega_e.lt(P::from_f64(0.0));
+        let inv_dt = P::from_f64(1.0 / grid.dt);
+        for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
+            if k < k0 || k > k1 {
+                continue;
+            }
+            if k == k0 {
+                a.first[w] = *s;
+                a.max[w] = *s;
+                a.min[w] = *s;
+            } else {
+                for i in 0..sig::N {
+                    a.max[w][i] = a.max[w][i].max(s[i]);
+                    a.min[w][i] = a.min[w][i].min(s[i]);
+                    a.rate[w][i] = a.rate[w][i].max((s[i] - a.prev[i]).abs() * inv_dt);
+                }
+            }
+            a.last[w] = *s;
+        }
+        if k == grid.windows[0].1 {
+            a.mode_at_up_end = self.s.mode;
+        }
+        if k == grid.windows[1].1 {
+            a.delta_at_down_end = self.s.y[ix::DELTA];
+        }
+        a.prev = *s;
+    }
+
+    /// One RK4 step k → k+1, then the step-end logic of §8. `u0` holds the
+    /// controls at t_k on entry and at t_(k+1) on return. Returns the signals
+    /// sampled at t_k.
+    #[inline(always)]
+    fn step(&mut self, grid: &Grid, k: usize, u0: &mut Controls<E, W>) -> [P<E, W>; sig::N] {
+        let h = P::from_f64(grid.dt);
+        let half = P::from_f64(0.5 * grid.dt);
+        let sixth = P::from_f64(grid.dt / 6.0);
+        let two = P::from_f64(2.0);
+        let zero = P::from_f64(0.0);
+        let mode = self.s.mode;
+        let y = self.s.y;
+
+        let (f1, signals) = self.rhs(u0, &y, mode);
+        self.sample(grid, k, &signals);
+
+        let u_half = self.controls_at(P::from_f64(k as f64 + 0.5));
+        let u1 = self.controls(k + 1);
+        let axpy = |f: &[P<E, W>; ix::N], s: P<E, W>| {
+            let mut out = y;
+            for i in 0..ix::N {
+                out[i] = y[i] + s * f[i];
+            }
+            out
+        };
+        let (f2, _) = self.rhs(&u_half, &axpy(&f1, half), mode);
+        let (f3, _) = self.rhs(&u_half, &axpy(&f2, half), mode);
+        let (f4, _) = self.rhs(&u1, &axpy(&f3, h), mode);
+        // y ← y + dt/6·(f1 + 2f2 + 2f3 + f4), summed with compensation.
+        let mut yn = y;
+        let mut carry = self.s.carry;
+        for i in 0..ix::N {
+            let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + carry[i];
+            yn[i] = y[i] + inc;
+            carry[i] = inc - (yn[i] - y[i]);
+        }
+
+        // clutch_energy: μ_d·N(t_k)·|ω_R2(t_k)|·dt over steps in the window with m ≠ 0.
+        let slip_power = P::select(
+            mode.ne(zero),
+            self.c.mu_d * u0.normal * signals[sig::RING2_SPEED].abs() * h,
+            zero,
+        );
+        for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
+            if k >= k0 && k < k1 {
+                self.acc.clutch_energy[w] += slip_power;
+            }
+        }
+
+        // §8, in order: clamp δ, the clutch rules, the finiteness check.
+        let delta_old = y[ix::DELTA];
+        let clamped = yn[ix::DELTA].gt(zero);
+        yn[ix::DELTA] = yn[ix::DELTA].min(zero);
+        carry[ix::DELTA] = P::select(clamped, zero, carry[ix::DELTA]);
+        let c = &self.c;
+        let omega_r2 = c.a2[0] * yn[ix::OMEGA_S] + c.a2[1] * yn[ix::OMEGA_C];
+        let slipping = mode.ne(zero);
+        let reached = slipping & (mode * omega_r2).le(zero);
+        // The inelastic lock: ω ← ω − M⁻¹a2·(a2·ω)/(a2ᵀM⁻¹a2), tried where R2 reached zero.
+        let jump = omega_r2 * c.inv_a2_minv_a2;
+        let mut ye = yn;
+        ye[ix::OMEGA_S] = P::select(
+            reached,
+            yn[ix::OMEGA_S] - c.minv_a2[0] * jump,
+            yn[ix::OMEGA_S],
+        );
+        ye[ix::OMEGA_C] = P::select(
+            reached,
+            yn[ix::OMEGA_C] - c.minv_a2[1] * jump,
+            yn[ix::OMEGA_C],
+        );
+        let lambda = self.lambda(&self.planetary(&ye).q0);
+        let capacity = c.mu_s * u1.normal;
+        let holds = lambda.abs().le(capacity);
+        let lock = reached & u1.normal.gt(zero) & holds;
+        let flip = reached & !lock;
+        let unlock = !slipping & !holds;
+        let sign_lambda = P::select(lambda.gt(zero), P::from_f64(1.0), P::from_f64(-1.0));
+        let mut new_mode = P::select(lock, zero, mode);
+        new_mode = P::select(flip, -mode, new_mode);
+        new_mode = P::select(unlock, -sign_lambda, new_mode);
+        yn[ix::OMEGA_S] = P::select(lock, ye[ix::OMEGA_S], yn[ix::OMEGA_S]);
+        yn[ix::OMEGA_C] = P::select(lock, ye[ix::OMEGA_C], yn[ix::OMEGA_C]);
+        carry[ix::OMEGA_S] = P::select(lock, zero, carry[ix::OMEGA_S]);
+        carry[ix::OMEGA_C] = P::select(lock, zero, carry[ix::OMEGA_C]);
+
+        let mut finite = Mask::splat(true);
+        for v in &yn {
+            finite = finite & v.is_finite();
+        }
+        self.acc.non_finite = self.acc.non_finite | !finite;
+
+        // Event metrics: the first step-end time t_(k+1) in each window.
+        let engage = delta_old.eq(zero) & yn[ix::DELTA].lt(zero);
+        let release = delta_old.lt(zero) & yn[ix::DELTA].eq(zero);
+        let t1 = P::from_f64((k + 1) as f64 * grid.dt);
+        for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
+            if k + 1 < k0 || k + 1 > k1 {
+                continue;
+            }
+            for (e, happened) in [lock, unlock, engage, release].into_iter().enumerate() {
+                let cur = self.acc.events[w][e];
+                let unset = cur.ne(cur);
+                self.acc.events[w][e] = P::select(happened & unset, t1, cur);
+            }
+        }
+
+        self.s.y = yn;
+        self.s.carry = carry;
+        self.s.mode = new_mode;
+        *u0 = u1;
+        signals
+    }
+
+    /// Steps k0..k1.
+    #[inline(always)]
+    fn advance(&mut self, grid: &Grid, k0: usize, k1: usize) {
+        let mut u = self.controls(k0);
+        for k in k0..k1 {
+            self.step(grid, k, &mut u);
+        }
+    }
+
+    /// The sample at t_end, which no step takes.
+    fn final_sample(&mut self, grid: &Grid) -> [P<E, W>; sig::N] {
+        let u = self.controls(grid.steps);
+        let (_, signals) = self.rhs(&u, &self.s.y, self.s.mode);
+        self.sample(grid, grid.steps, &signals);
+        signals
+    }
+
+    /// Lane `lane`'s outcome.
+    fn outcome(&self, lane: usize) -> Outcome {
+        let a = &self.acc;
+        let v = |p: &P<E, W>| p.0[lane].to_f64();
+        let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
+            signals: std::array::from_fn(|i| SignalSummary {
+                first: v(&a.first[w][i]),
+                last: v(&a.last[w][i]),
+                max: v(&a.max[w][i]),
+                min: v(&a.min[w][i]),
+                peak_rate: v(&a.rate[w][i]),
+            }),
+            events: std::array::from_fn(|e| Some(v(&a.events[w][e])).filter(|t| !t.is_nan())),
+            clutch_energy: v(&a.clutch_energy[w]),
+        });
+        let up_end = v(&a.mode_at_up_end);
+        let down_end = v(&a.delta_at_down_end);
+        let flags = StatusFlags {
+            non_finite: a.non_finite.0[lane],
+            overspeed: a.overspeed.0[lane],
+            locked_at_up_end: (!up_end.is_nan()).then_some(up_end == 0.0),
+            engaged_at_down_end: (!down_end.is_nan()).then_some(down_end < 0.0),
+        };
+        Outcome::new(&windows, &flags)
+    }
+}
+
+/// The planetary loads of one evaluation.
+#[derive(Clone, Copy)]
+struct Planetary<E, const W: usize> {
+    t_in: P<E, W>,
+    t_m: [P<E, W>; 2],
+    t_out: P<E, W>,
+    mast_in: P<E, W>,
+    omega_r2: P<E, W>,
+    delta_rate: P<E, W>,
+    tau_o: P<E, W>,
+    q0: [P<E, W>; 2],
+}

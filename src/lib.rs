@@ -1,0 +1,10 @@
+//! shiftsweep: batched shift-strategy sweeps of a helicopter two-speed
+//! drivetrain (MODEL.md), integrated in lockstep, validated against an f64
+//! reference, reduced to shift-quality responses.
+
+// Index loops over lanes and state components mirror the WGSL kernel's.
+#![allow(clippy::needless_range_loop)]
+
+pub mod integrate;
+pub mod metrics;
+pub mod model;

@@ -1,0 +1,393 @@
+//! Shift-quality responses (MODEL.md §9) and run status (§10): the response
+//! catalogue, per-window signal summaries, and their reduction to responses.
+//! Integrators fill [`WindowSummary`]s; everything after that is shared.
+
+use serde::Serialize;
+
+use crate::model::rhs::{SIGNAL_NAMES, sig};
+use crate::model::{ParamError, Params};
+
+/// The two windows, in response order.
+pub const WINDOWS: [&str; 2] = ["up", "down"];
+
+/// Per-signal metrics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    Overshoot,
+    PeakToPeak,
+    PeakRate,
+}
+
+impl Metric {
+    pub const ALL: [Metric; 3] = [Metric::Overshoot, Metric::PeakToPeak, Metric::PeakRate];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::Overshoot => "overshoot",
+            Metric::PeakToPeak => "peak_to_peak",
+            Metric::PeakRate => "peak_rate",
+        }
+    }
+
+    /// `peak_rate` is not offered for the signals that jump at lock and unlock.
+    pub fn offered(self, signal: usize) -> bool {
+        !(self == Metric::PeakRate
+            && (signal == sig::FRICTION_TORQUE || signal == sig::RING2_SPEED))
+    }
+}
+
+/// Event metrics per window, in response order.
+pub const EVENT_METRICS: [&str; 5] = [
+    "lock_time",
+    "unlock_time",
+    "engage_time",
+    "release_time",
+    "clutch_energy",
+];
+
+/// One response of the catalogue.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Response {
+    Signal {
+        window: usize,
+        signal: usize,
+        metric: Metric,
+    },
+    Event {
+        window: usize,
+        event: usize,
+    },
+}
+
+impl Response {
+    pub fn name(self) -> String {
+        match self {
+            Response::Signal {
+                window,
+                signal,
+                metric,
+            } => format!(
+                "{}.{}.{}",
+                WINDOWS[window],
+                SIGNAL_NAMES[signal],
+                metric.name()
+            ),
+            Response::Event { window, event } => {
+                format!("{}.{}", WINDOWS[window], EVENT_METRICS[event])
+            }
+        }
+    }
+}
+
+/// Every response in catalogue order: per window, every signal × offered metric,
+/// then the event metrics.
+pub fn catalogue() -> Vec<Response> {
+    let mut out = Vec::new();
+    for window in 0..WINDOWS.len() {
+        for signal in 0..sig::N {
+            for metric in Metric::ALL {
+                if metric.offered(signal) {
+                    out.push(Response::Signal {
+                        window,
+                        signal,
+                        metric,
+                    });
+                }
+            }
+        }
+        for event in 0..EVENT_METRICS.len() {
+            out.push(Response::Event { window, event });
+        }
+    }
+    out
+}
+
+/// The names of [`catalogue`], in order.
+pub fn response_names() -> Vec<String> {
+    catalogue().into_iter().map(Response::name).collect()
+}
+
+/// The catalogue index of a response name, or an error suggesting the nearest name.
+pub fn response_index(name: &str) -> Result<usize, ParamError> {
+    let names = response_names();
+    names.iter().position(|n| n == name).ok_or_else(|| {
+        let suggestion = names
+            .iter()
+            .map(|n| (strsim::jaro_winkler(name, n), n))
+            .filter(|(s, _)| *s > 0.7)
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, n)| n.clone());
+        ParamError::UnknownKey {
+            key: name.to_string(),
+            suggestion,
+        }
+    })
+}
+
+/// The sample indices k0..=k1 of a window [t0, t1] on the grid t_k = k·dt.
+pub fn window_samples(window: [f64; 2], dt: f64) -> (usize, usize) {
+    // Closed interval: a sample within 1e-9 of a step of an end belongs to it.
+    let k0 = (window[0] / dt - 1e-9).ceil().max(0.0) as usize;
+    let k1 = (window[1] / dt + 1e-9).floor() as usize;
+    (k0, k1)
+}
+
+/// The sample ranges of both windows.
+pub fn windows_of(p: &Params) -> [(usize, usize); 2] {
+    [
+        window_samples(p.window_up, p.dt),
+        window_samples(p.window_down, p.dt),
+    ]
+}
+
+/// What a window's samples of one signal reduce to.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SignalSummary {
+    pub first: f64,
+    pub last: f64,
+    pub max: f64,
+    pub min: f64,
+    /// max |y_k − y_(k−1)|/dt over steps with both samples in the window.
+    pub peak_rate: f64,
+}
+
+impl SignalSummary {
+    /// overshoot = max(0, y_max − max(y_first, y_last), min(y_first, y_last) − y_min).
+    pub fn overshoot(&self) -> f64 {
+        let hi = self.first.max(self.last);
+        let lo = self.first.min(self.last);
+        (self.max - hi).max(lo - self.min).max(0.0)
+    }
+
+    pub fn metric(&self, m: Metric) -> f64 {
+        match m {
+            Metric::Overshoot => self.overshoot(),
+            Metric::PeakToPeak => self.max - self.min,
+            Metric::PeakRate => self.peak_rate,
+        }
+    }
+}
+
+/// A window's reduction: every signal's summary, the first event times, the clutch energy.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WindowSummary {
+    pub signals: [SignalSummary; sig::N],
+    /// lock, unlock, engage, release: absolute time of the first occurrence.
+    pub events: [Option<f64>; 4],
+    pub clutch_energy: f64,
+}
+
+/// Run status, MODEL.md §10.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Ok,
+    NoLock,
+    NoEngage,
+    Overspeed,
+    NonFinite,
+}
+
+impl Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::NoLock => "no_lock",
+            Status::NoEngage => "no_engage",
+            Status::Overspeed => "overspeed",
+            Status::NonFinite => "non_finite",
+        }
+    }
+
+    /// Priority: non_finite > overspeed > no_lock > no_engage.
+    pub fn from_flags(f: &StatusFlags) -> Status {
+        if f.non_finite {
+            Status::NonFinite
+        } else if f.overspeed {
+            Status::Overspeed
+        } else if f.locked_at_up_end == Some(false) {
+            Status::NoLock
+        } else if f.engaged_at_down_end == Some(false) {
+            Status::NoEngage
+        } else {
+            Status::Ok
+        }
+    }
+}
+
+/// What decides the status, gathered while integrating.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StatusFlags {
+    pub non_finite: bool,
+    pub overspeed: bool,
+    /// m = 0 at the last sample of `up` (None if never sampled).
+    pub locked_at_up_end: Option<bool>,
+    /// δ < 0 at the last sample of `down`.
+    pub engaged_at_down_end: Option<bool>,
+}
+
+/// One run's result: status and every response (None where an event did not
+/// occur, or every one for a non-finite run).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    pub status: Status,
+    pub responses: Vec<Option<f64>>,
+}
+
+impl Outcome {
+    /// Reduces the window summaries to the catalogue's responses.
+    pub fn new(windows: &[WindowSummary; 2], flags: &StatusFlags) -> Outcome {
+        let status = Status::from_flags(flags);
+        let responses = catalogue()
+            .into_iter()
+            .map(|r| {
+                if status == Status::NonFinite {
+                    return None;
+                }
+                match r {
+                    Response::Signal {
+                        window,
+                        signal,
+                        metric,
+                    } => Some(windows[window].signals[signal].metric(metric)),
+                    Response::Event { window, event } => match event {
+                        4 => Some(windows[window].clutch_energy),
+                        e => windows[window].events[e],
+                    },
+                }
+            })
+            .collect();
+        Outcome { status, responses }
+    }
+
+    /// The value of a named response.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        response_index(name).ok().and_then(|i| self.responses[i])
+    }
+}
+
+/// Accumulates one run's f64 samples into window summaries (the reference
+/// integrator's and the trace's sink; the lockstep integrator keeps the same
+/// quantities in lane packs).
+#[derive(Clone, Debug)]
+pub struct Accumulator {
+    windows: [(usize, usize); 2],
+    dt: f64,
+    prev: [f64; sig::N],
+    pub summaries: [WindowSummary; 2],
+}
+
+impl Accumulator {
+    pub fn new(p: &Params) -> Accumulator {
+        Accumulator {
+            windows: windows_of(p),
+            dt: p.dt,
+            prev: [0.0; sig::N],
+            summaries: [WindowSummary::default(); 2],
+        }
+    }
+
+    /// The windows (by index) that hold sample k.
+    pub fn windows_at(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        (0..2).filter(move |&w| (self.windows[w].0..=self.windows[w].1).contains(&k))
+    }
+
+    /// The window sample range of window w.
+    pub fn range(&self, w: usize) -> (usize, usize) {
+        self.windows[w]
+    }
+
+    /// Takes sample k of every signal.
+    pub fn sample(&mut self, k: usize, y: &[f64; sig::N]) {
+        for w in 0..2 {
+            let (k0, k1) = self.windows[w];
+            if k < k0 || k > k1 {
+                continue;
+            }
+            for (s, &v) in self.summaries[w].signals.iter_mut().zip(y) {
+                if k == k0 {
+                    *s = SignalSummary {
+                        first: v,
+                        last: v,
+                        max: v,
+                        min: v,
+                        peak_rate: 0.0,
+                    };
+                } else {
+                    s.max = s.max.max(v);
+                    s.min = s.min.min(v);
+                    s.last = v;
+                }
+            }
+            if k > k0 {
+                for (s, (&v, &u)) in self.summaries[w]
+                    .signals
+                    .iter_mut()
+                    .zip(y.iter().zip(&self.prev))
+                {
+                    s.peak_rate = s.peak_rate.max((v - u).abs() / self.dt);
+                }
+            }
+        }
+        self.prev = *y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn catalogue_has_every_response_once() {
+        let names = response_names();
+        assert_eq!(names.len(), 2 * (11 * 3 - 2 + 5));
+        let mut sorted = names.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len());
+        assert!(names.contains(&"up.engine_speed.overshoot".to_string()));
+        assert!(names.contains(&"down.engage_time".to_string()));
+        assert!(!names.contains(&"up.friction_torque.peak_rate".to_string()));
+        assert!(
+            response_index("up.lock_tme")
+                .unwrap_err()
+                .to_string()
+                .contains("up.lock_time")
+        );
+    }
+
+    #[test]
+    fn overshoot_is_the_excursion_beyond_the_band() {
+        let s = SignalSummary {
+            first: 1.0,
+            last: 3.0,
+            max: 4.5,
+            min: 0.5,
+            peak_rate: 0.0,
+        };
+        assert_eq!(s.overshoot(), 1.5);
+        let s = SignalSummary {
+            first: 3.0,
+            last: 1.0,
+            max: 3.0,
+            min: -1.0,
+            peak_rate: 0.0,
+        };
+        assert_eq!(s.overshoot(), 2.0);
+        let s = SignalSummary {
+            first: 0.0,
+            last: 1.0,
+            max: 1.0,
+            min: 0.0,
+            peak_rate: 0.0,
+        };
+        assert_eq!(s.overshoot(), 0.0);
+    }
+
+    #[test]
+    fn windows_are_closed_on_the_grid() {
+        assert_eq!(window_samples([8.0, 38.0], 1e-3), (8000, 38000));
+        assert_eq!(window_samples([38.0, 60.0], 1e-3), (38000, 60000));
+        assert_eq!(window_samples([0.0, 1.0], 0.3), (0, 3));
+    }
+}

@@ -1,0 +1,36 @@
+//! The drivetrain model of MODEL.md: parameters, aerodynamics, trim, schedules
+//! and the f64 equations of motion. Knows nothing of sweeps or integrators.
+
+mod aero;
+mod derived;
+mod params;
+pub mod rhs;
+pub mod schedule;
+
+pub use aero::{Loads, Rotor};
+pub use derived::{Derived, Trim, ix};
+pub use params::{
+    Bound, ParamError, Params, SCALAR_KEYS, Value, WINDOW_KEYS, all_keys, nearest_key,
+};
+
+/// A validated parameter set with its derived constants.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    pub params: Params,
+    pub derived: Derived,
+}
+
+impl Model {
+    /// Validates `params` (MODEL.md §1) and derives the constants of §2–§5.
+    pub fn new(params: Params) -> Result<Model, ParamError> {
+        params.validate()?;
+        let derived = Derived::new(&params);
+        Ok(Model { params, derived })
+    }
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model::new(Params::default()).expect("defaults are valid")
+    }
+}
