@@ -8,3 +8,4 @@
 pub mod integrate;
 pub mod metrics;
 pub mod model;
+pub mod report;

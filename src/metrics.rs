@@ -107,6 +107,29 @@ pub fn response_names() -> Vec<String> {
     catalogue().into_iter().map(Response::name).collect()
 }
 
+/// The unit of each signal of §9, in [`SIGNAL_NAMES`] order.
+pub const SIGNAL_UNITS: [&str; sig::N] = [
+    "rad/s", "N·m", "rad/s", "rad/s", "N·m", "N·m", "N·m", "N", "rad/s", "Pa", "N·m",
+];
+
+impl Response {
+    /// The response's unit.
+    pub fn unit(self) -> String {
+        match self {
+            Response::Signal { signal, metric, .. } => match metric {
+                Metric::PeakRate => format!("{}/s", SIGNAL_UNITS[signal]),
+                _ => SIGNAL_UNITS[signal].to_string(),
+            },
+            Response::Event { event, .. } => if EVENT_METRICS[event] == "clutch_energy" {
+                "J"
+            } else {
+                "s"
+            }
+            .to_string(),
+        }
+    }
+}
+
 /// The catalogue index of a response name, or an error suggesting the nearest name.
 pub fn response_index(name: &str) -> Result<usize, ParamError> {
     let names = response_names();

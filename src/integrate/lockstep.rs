@@ -108,7 +108,8 @@ struct Accumulators<E, const W: usize> {
     min: [[Pack<E, W>; sig::N]; 2],
     rate: [[Pack<E, W>; sig::N]; 2],
     prev: [Pack<E, W>; sig::N],
-    /// lock, unlock, engage, release: first step-end time in the window, NaN if none.
+    /// lock, unlock, engage, release: the first step end k+1 in the window at
+    /// which each happened (a whole number, exact in f32 to 2²⁴ steps), NaN if none.
     events: [[Pack<E, W>; 4]; 2],
     clutch_energy: [Pack<E, W>; 2],
     non_finite: Mask<W>,
@@ -222,7 +223,7 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
             g.final_sample(&grid);
             for lane in 0..W {
                 if out.len() < self.runs {
-                    out.push(g.outcome(lane));
+                    out.push(g.outcome(lane, grid.dt));
                 }
             }
         }
@@ -255,7 +256,7 @@ pub fn run_traced<E: Element, const W: usize>(
     }
     let signals = g.final_sample(&grid);
     trace(grid.steps, signals.map(|s| s.0[0].to_f64()));
-    g.outcome(0)
+    g.outcome(0, grid.dt)
 }
 
 /// Runtime choice of the widest vector instructions the processor has: the same
@@ -447,29 +448,36 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn controls_at(&self, kf: P<E, W>) -> Controls<E, W> {
         let c = &self.c;
         let zero = P::from_f64(0.0);
-        let ramp = |t: P<E, W>, i: usize, inv_d: P<E, W>| self.ramp(t, i, inv_d);
-        let t = kf;
-        let fuel = |up: usize, down: usize| {
-            c.fuel_low + c.fuel_step * (ramp(t, up, c.inv_dur[0]) - ramp(t, down, c.inv_dur[3]))
-        };
-        let pitch = |up: usize, down: usize| {
-            c.theta_low + c.theta_step * (ramp(t, up, c.inv_dur[2]) - ramp(t, down, c.inv_dur[3]))
-        };
         // exp_ramp(t; t0, d, κ) = (1 − e^(−κ s))/(1 − e^(−κ)), s = ramp; linear where κ = 0.
-        let s = ramp(t, 2, c.inv_dur[1]);
+        let s = self.ramp(kf, 2, c.inv_dur[1]);
         let curved = (P::from_f64(1.0) - (-c.kappa * s).exp()) * c.inv_exp_den;
         let rise = P::select(c.kappa.gt(zero), curved, s);
-        let pressure = c.pressure_max * (rise - ramp(t, 7, c.inv_dur[3])).max(zero);
+        let pressure = c.pressure_max * (rise - self.ramp(kf, 7, c.inv_dur[3])).max(zero);
         // N = max(0, A_p·p − F_ret)·r_e·n.
         let normal = (c.piston_area * pressure - c.return_force).max(zero) * c.radius_faces;
         Controls {
-            fuel1: fuel(0, 5),
-            fuel2: fuel(1, 6),
+            fuel1: self.blend(kf, c.fuel_low, c.fuel_step, 0, 0, 5),
+            fuel2: self.blend(kf, c.fuel_low, c.fuel_step, 0, 1, 6),
             pressure,
             normal,
-            theta1: pitch(3, 8),
-            theta2: pitch(4, 9),
+            theta1: self.blend(kf, c.theta_low, c.theta_step, 2, 3, 8),
+            theta2: self.blend(kf, c.theta_low, c.theta_step, 2, 4, 9),
         }
+    }
+
+    /// low + step·[ramp(t; up) − ramp(t; down)]: the fuel and pitch schedules of §6.
+    #[inline(always)]
+    fn blend(
+        &self,
+        kf: P<E, W>,
+        low: P<E, W>,
+        step: P<E, W>,
+        up_duration: usize,
+        up: usize,
+        down: usize,
+    ) -> P<E, W> {
+        let c = &self.c;
+        low + step * (self.ramp(kf, up, c.inv_dur[up_duration]) - self.ramp(kf, down, c.inv_dur[3]))
     }
 
     #[inline(always)]
@@ -516,6 +524,22 @@ impl<E: Element, const W: usize> Group<E, W> {
         -(c.minv_a2[0] * q0[0] + c.minv_a2[1] * q0[1]) * c.inv_a2_minv_a2
     }
 
+    /// §3: thrust and torque of one rotor at pitch θ and speed ω. u solves
+    /// a·u² + b·u + c = 0 (a = 2ρA, b = KωR²/2 − a·v_c, c = −Kθω²R³/3);
+    /// T = K(θω²R³/3 − uωR²/2); Q = K(θuωR³/3 − u²R²/2) + K_d·ω²R⁴/4.
+    #[inline(always)]
+    fn rotor(&self, theta: P<E, W>, om: P<E, W>) -> (P<E, W>, P<E, W>) {
+        let c = &self.c;
+        let b = c.k_r2_half * om - c.aero_a_vc;
+        let minus_c = c.k_r3_third * theta * om * om;
+        let disc = (b * b + c.aero_4a * minus_c).max(P::from_f64(0.0));
+        let inflow = (-b + disc.sqrt()) * c.aero_inv_2a;
+        let thrust = minus_c - c.k_r2_half * inflow * om;
+        let torque = c.k_r3_third * theta * inflow * om - c.k_r2_half * inflow * inflow
+            + c.kd_r4_quarter * om * om;
+        (thrust, torque)
+    }
+
     /// MODEL.md §7: the derivatives at (t, y) in mode m, and the signals of §9.
     #[inline(always)]
     fn rhs(
@@ -533,20 +557,8 @@ impl<E: Element, const W: usize> Group<E, W> {
         let pl = self.planetary(y);
         let engine_torque = y[ix::TE1] + y[ix::TE2];
 
-        // Rotors (§3): u from a·u² + b·u + c = 0; T and Q from blade elements.
-        let rotor = |theta: P<E, W>, om: P<E, W>| {
-            let b = c.k_r2_half * om - c.aero_a_vc;
-            let cc = c.k_r3_third * theta * om * om;
-            // b² − 4ac with c = −Kθω²R³/3 = −cc.
-            let disc = (b * b + c.aero_4a * cc).max(zero);
-            let inflow = (-b + disc.sqrt()) * c.aero_inv_2a;
-            let thrust = cc - c.k_r2_half * inflow * om;
-            let torque = c.k_r3_third * theta * inflow * om - c.k_r2_half * inflow * inflow
-                + c.kd_r4_quarter * om * om;
-            (thrust, torque)
-        };
-        let (thrust1, q1) = rotor(u.theta1, y[ix::OMEGA_M1]);
-        let (thrust2, q2) = rotor(u.theta2, y[ix::OMEGA_M2]);
+        let (thrust1, q1) = self.rotor(u.theta1, y[ix::OMEGA_M1]);
+        let (thrust2, q2) = self.rotor(u.theta2, y[ix::OMEGA_M2]);
 
         // Friction: slip τ_f = −μ_d·N·m; stuck τ_f = λ.
         let lambda = self.lambda(&pl.q0);
@@ -635,16 +647,9 @@ impl<E: Element, const W: usize> Group<E, W> {
 
         let u_half = self.controls_at(P::from_f64(k as f64 + 0.5));
         let u1 = self.controls(k + 1);
-        let axpy = |f: &[P<E, W>; ix::N], s: P<E, W>| {
-            let mut out = y;
-            for i in 0..ix::N {
-                out[i] = y[i] + s * f[i];
-            }
-            out
-        };
-        let (f2, _) = self.rhs(&u_half, &axpy(&f1, half), mode);
-        let (f3, _) = self.rhs(&u_half, &axpy(&f2, half), mode);
-        let (f4, _) = self.rhs(&u1, &axpy(&f3, h), mode);
+        let (f2, _) = self.rhs(&u_half, &axpy(&y, &f1, half), mode);
+        let (f3, _) = self.rhs(&u_half, &axpy(&y, &f2, half), mode);
+        let (f4, _) = self.rhs(&u1, &axpy(&y, &f3, h), mode);
         // y ← y + dt/6·(f1 + 2f2 + 2f3 + f4), summed with compensation.
         let mut yn = y;
         let mut carry = self.s.carry;
@@ -712,7 +717,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         // Event metrics: the first step-end time t_(k+1) in each window.
         let engage = delta_old.eq(zero) & yn[ix::DELTA].lt(zero);
         let release = delta_old.lt(zero) & yn[ix::DELTA].eq(zero);
-        let t1 = P::from_f64((k + 1) as f64 * grid.dt);
+        let k1f = P::from_f64((k + 1) as f64);
         for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
             if k + 1 < k0 || k + 1 > k1 {
                 continue;
@@ -720,7 +725,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             for (e, happened) in [lock, unlock, engage, release].into_iter().enumerate() {
                 let cur = self.acc.events[w][e];
                 let unset = cur.ne(cur);
-                self.acc.events[w][e] = P::select(happened & unset, t1, cur);
+                self.acc.events[w][e] = P::select(happened & unset, k1f, cur);
             }
         }
 
@@ -749,7 +754,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     }
 
     /// Lane `lane`'s outcome.
-    fn outcome(&self, lane: usize) -> Outcome {
+    fn outcome(&self, lane: usize, dt: f64) -> Outcome {
         let a = &self.acc;
         let v = |p: &P<E, W>| p.0[lane].to_f64();
         let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
@@ -760,7 +765,10 @@ impl<E: Element, const W: usize> Group<E, W> {
                 min: v(&a.min[w][i]),
                 peak_rate: v(&a.rate[w][i]),
             }),
-            events: std::array::from_fn(|e| Some(v(&a.events[w][e])).filter(|t| !t.is_nan())),
+            events: std::array::from_fn(|e| {
+                let k = v(&a.events[w][e]);
+                (!k.is_nan()).then_some(k * dt)
+            }),
             clutch_energy: v(&a.clutch_energy[w]),
         });
         let up_end = v(&a.mode_at_up_end);
@@ -773,6 +781,20 @@ impl<E: Element, const W: usize> Group<E, W> {
         };
         Outcome::new(&windows, &flags)
     }
+}
+
+/// An RK4 stage's state, y + s·f.
+#[inline(always)]
+fn axpy<E: Element, const W: usize>(
+    y: &[P<E, W>; ix::N],
+    f: &[P<E, W>; ix::N],
+    s: P<E, W>,
+) -> [P<E, W>; ix::N] {
+    let mut out = *y;
+    for i in 0..ix::N {
+        out[i] = y[i] + s * f[i];
+    }
+    out
 }
 
 /// The planetary loads of one evaluation.

@@ -1,6 +1,53 @@
 //! Integrators of the drivetrain model: the lockstep fixed-step RK4 batch (the
-//! WGSL kernel's CPU twin) and the adaptive f64 reference with located events.
+//! WGSL kernel's CPU twin) and the adaptive f64 reference with located events,
+//! and [`simulate`], one run through either.
 
+pub mod budget;
 pub mod lanes;
 pub mod lockstep;
 pub mod reference;
+
+use crate::metrics::Outcome;
+use crate::model::Model;
+use crate::model::rhs::sig;
+
+/// The floating-point type of a lockstep run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F32,
+    F64,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
+/// How one run is integrated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// The lockstep RK4 integrator at the model's sim.dt.
+    Rk4(Precision),
+    /// The adaptive f64 reference.
+    Reference(reference::Tolerance),
+}
+
+/// Integrates one run, calling `trace(k, signals)` at every sample t_k = k·dt.
+pub fn simulate(
+    model: &Model,
+    method: Method,
+    mut trace: impl FnMut(usize, &[f64; sig::N]),
+) -> Outcome {
+    match method {
+        Method::Rk4(Precision::F32) => lockstep::run_traced::<f32, 1>(model, |k, s| trace(k, &s)),
+        Method::Rk4(Precision::F64) => lockstep::run_traced::<f64, 1>(model, |k, s| trace(k, &s)),
+        Method::Reference(tol) => {
+            reference::run_sampled(model, tol, |s| trace(s.k, s.signals)).outcome
+        }
+    }
+}

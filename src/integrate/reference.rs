@@ -93,6 +93,10 @@ pub struct Sample<'a> {
     pub k: usize,
     pub t: f64,
     pub signals: &'a [f64; sig::N],
+    /// The continuous state at t (MODEL.md §5).
+    pub state: [f64; ix::N],
+    pub mode: ClutchMode,
+    pub owc: OwcRegime,
     pub ledger: Ledger,
 }
 
@@ -389,6 +393,9 @@ pub fn run_sampled(model: &Model, tol: Tolerance, mut sampler: impl FnMut(Sample
                 k,
                 t: tk,
                 signals: &e.signals,
+                state: state(&yk),
+                mode: r.mode,
+                owc: r.owc,
                 ledger,
             });
             *next_k += 1;

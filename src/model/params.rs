@@ -20,11 +20,10 @@ pub enum ParamError {
     MalformedOverride { text: String },
     #[error("{path}: {message}")]
     File { path: String, message: String },
-    #[error("{path}: {source}")]
+    #[error("{path}: {inner}")]
     InFile {
         path: String,
-        #[source]
-        source: Box<ParamError>,
+        inner: Box<ParamError>,
     },
 }
 
@@ -271,7 +270,7 @@ impl Params {
         })?;
         self.apply_table(&table).map_err(|e| ParamError::InFile {
             path: shown,
-            source: Box::new(e),
+            inner: Box::new(e),
         })
     }
 

@@ -1,0 +1,304 @@
+//! Physics checks of MODEL.md §11: trim, gear ratios, events, the energy ledger,
+//! convergence of the lockstep integrator to the reference, the f32 budget, and
+//! the run statuses of §10.
+
+use shiftsweep::integrate::reference::{self, EventKind, Tolerance};
+use shiftsweep::integrate::{budget, lockstep};
+use shiftsweep::metrics::{Metric, Response, Status, catalogue};
+use shiftsweep::model::rhs::{ClutchMode, sig};
+use shiftsweep::model::{Model, Params, ix};
+
+fn model(overrides: &[&str]) -> Model {
+    let mut p = Params::default();
+    for o in overrides {
+        p.apply_override(o).unwrap();
+    }
+    Model::new(p).unwrap()
+}
+
+fn tol(rtol: f64) -> Tolerance {
+    Tolerance {
+        rtol,
+        ..Default::default()
+    }
+}
+
+/// The largest |y| of every signal over a reference run: the scale for absolute floors.
+fn signal_scales(m: &Model) -> [f64; sig::N] {
+    let mut scale = [0.0f64; sig::N];
+    reference::run_sampled(m, tol(1e-10), |s| {
+        for (a, v) in scale.iter_mut().zip(s.signals) {
+            *a = a.max(v.abs());
+        }
+    });
+    scale
+}
+
+/// Up to t = 8 s nothing is scheduled (the first ramp starts at 9 s), so the
+/// lockstep integrator must hold the trim: every signal's peak-to-peak stays at
+/// rounding level. The trim's derivatives are ~1e-13 of their terms (the unit
+/// test `trim_is_steady`), so over 8,000 steps a state moves ~1e-12 of its scale.
+#[test]
+fn lockstep_holds_the_trim() {
+    let m = model(&["sim.t_end=8", "windows.up=[0, 4]", "windows.down=[4, 8]"]);
+    let scales = signal_scales(&m);
+    let o = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+        .unwrap()
+        .remove(0);
+    for r in catalogue() {
+        if let Response::Signal {
+            signal,
+            metric: Metric::PeakToPeak,
+            ..
+        } = r
+        {
+            let v = o.responses[catalogue().iter().position(|x| *x == r).unwrap()].unwrap();
+            assert!(v <= 1e-9 * scales[signal].max(1.0), "{}: {v}", r.name());
+        }
+    }
+}
+
+/// ω_S/ω_C = i_high while the clutch holds ring R2, = i_low in steady low gear.
+#[test]
+fn gear_ratios() {
+    let m = Model::default();
+    let p = &m.params;
+    let mut locked_samples = 0;
+    reference::run_sampled(&m, tol(1e-10), |s| {
+        let ratio = s.state[ix::OMEGA_S] / s.state[ix::OMEGA_C];
+        if s.mode == ClutchMode::Stuck {
+            locked_samples += 1;
+            assert!((ratio - p.ratio_high).abs() < 1e-9, "t = {}: {ratio}", s.t);
+        }
+        if s.t <= 8.9 {
+            assert!((ratio - p.ratio_low).abs() < 1e-9, "t = {}: {ratio}", s.t);
+        }
+    });
+    assert!(locked_samples > 20_000, "{locked_samples}");
+    // The lockstep twin: ring R2 stays at rest (a2·ω = 0 ⇔ ω_S = i_high·ω_C)
+    // from its lock to its unlock, to rounding of the 628 rad/s terms.
+    let o = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+        .unwrap()
+        .remove(0);
+    let (lock, unlock) = (
+        o.get("up.lock_time").unwrap(),
+        o.get("down.unlock_time").unwrap(),
+    );
+    lockstep::run_traced::<f64, 1>(&m, |k, s| {
+        let t = k as f64 * p.dt;
+        if t > lock + 1e-9 && t < unlock - 1e-9 {
+            assert!(
+                s[sig::RING2_SPEED].abs() < 1e-9 * p.speed_rated,
+                "t = {t}: {}",
+                s[sig::RING2_SPEED]
+            );
+        }
+    });
+}
+
+/// The default schedule: one lock (in `up`), one unlock and one engagement (in
+/// `down`), one release (in `up`), nothing else; the lockstep run sees the same.
+#[test]
+fn default_schedule_events() {
+    let m = Model::default();
+    let r = reference::run(&m, tol(1e-10));
+    let count = |k: EventKind| r.events.iter().filter(|e| e.kind == k).count();
+    assert_eq!(count(EventKind::Lock), 1, "{:?}", r.events);
+    assert_eq!(count(EventKind::Unlock), 1, "{:?}", r.events);
+    assert_eq!(count(EventKind::Engage), 1, "{:?}", r.events);
+    assert_eq!(count(EventKind::Release), 1, "{:?}", r.events);
+    assert_eq!(count(EventKind::SlipReversal), 0, "{:?}", r.events);
+    assert_eq!(r.outcome.status, Status::Ok);
+    let o = lockstep::run::<f64, 8>(&[m]).unwrap().remove(0);
+    assert_eq!(o.status, Status::Ok);
+    for (name, present) in [
+        ("up.lock_time", true),
+        ("up.release_time", true),
+        ("up.unlock_time", false),
+        ("up.engage_time", false),
+        ("down.unlock_time", true),
+        ("down.engage_time", true),
+        ("down.lock_time", false),
+        ("down.release_time", false),
+    ] {
+        assert_eq!(o.get(name).is_some(), present, "{name}");
+        assert_eq!(r.outcome.get(name).is_some(), present, "{name} (reference)");
+    }
+}
+
+/// §11's energy ledger with the reference integrator: stored (kinetic +
+/// potential) + dissipated (shaft and mast dampers, clutch slip −τ_f·ω_R2,
+/// one-way clutch −(k_o δ + k_o3 δ³ + τ_o)·ω_R1) + lock-projection loss −
+/// engine work ∫(te1+te2)Ωe + aerodynamic work ∫(Q1ω_M1 + Q2ω_M2) stays constant.
+/// Every term is integrated as a quadrature under the same error control, so
+/// the ledger is good to the global error of the run; we allow 10·rtol of the
+/// engine work.
+#[test]
+fn energy_ledger_closes() {
+    let m = Model::default();
+    let rtol = 1e-10;
+    let (mut first, mut worst, mut last) = (None, 0.0f64, None);
+    reference::run_sampled(&m, tol(rtol), |s| {
+        let total = s.ledger.total();
+        let t0 = *first.get_or_insert(total);
+        worst = worst.max((total - t0).abs());
+        last = Some(s.ledger);
+    });
+    let l = last.unwrap();
+    assert!(
+        worst <= 10.0 * rtol * l.engine_work,
+        "ledger drift {worst} J"
+    );
+    // The terms are not vacuous: each moves by far more than the drift.
+    assert!(l.engine_work > 1e7 && l.aero_work > 1e7, "{l:?}");
+    assert!(l.dissipated > 1e5, "{l:?}");
+    // Stepping exactly onto the lock, the projection removes nothing.
+    assert!(l.projection_loss.abs() < 1e-3, "{l:?}");
+}
+
+/// Convergence (§11): at dt = 2e-3 … 2.5e-4 the lockstep responses approach the
+/// reference sampled on the same grid; event times are late by 0 to dt (§8);
+/// at dt = 1e-3 overshoots, peak-to-peaks and lock/unlock times agree to 1 %.
+/// Responses near zero are compared with a floor of 1e-3 of the signal's scale.
+#[test]
+fn lockstep_converges_to_reference() {
+    let base = Model::default();
+    let scales = signal_scales(&base);
+    let cat = catalogue();
+    let mut aggregate = Vec::new();
+    for dt in [2e-3, 1e-3, 5e-4, 2.5e-4] {
+        let m = model(&[&format!("sim.dt={dt}")]);
+        let r = reference::run(&m, tol(1e-11)).outcome;
+        let o = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+            .unwrap()
+            .remove(0);
+        let mut worst = 0.0f64;
+        for (i, resp) in cat.iter().enumerate() {
+            let (Some(x), Some(y)) = (o.responses[i], r.responses[i]) else {
+                assert_eq!(
+                    o.responses[i].is_some(),
+                    r.responses[i].is_some(),
+                    "{}",
+                    resp.name()
+                );
+                continue;
+            };
+            let rel = match *resp {
+                Response::Signal { signal, metric, .. } if metric != Metric::PeakRate => {
+                    (x - y).abs() / y.abs().max(1e-3 * scales[signal])
+                }
+                Response::Event { event: 4, .. } => (x - y).abs() / y.abs(),
+                Response::Event { .. } => {
+                    assert!(
+                        x >= y - 1e-6 && x <= y + dt + 1e-6,
+                        "{} at dt {dt}: {x} vs {y}",
+                        resp.name()
+                    );
+                    (x - y).abs() / y
+                }
+                Response::Signal { .. } => continue,
+            };
+            if dt == 1e-3 {
+                assert!(rel <= 1e-2, "{} at dt = 1e-3: {x} vs {y}", resp.name());
+            }
+            worst = worst.max(rel);
+        }
+        aggregate.push(worst);
+    }
+    assert!(
+        aggregate[3] < aggregate[0],
+        "worst relative errors {aggregate:?}"
+    );
+    assert!(aggregate[3] <= 1e-3, "worst relative errors {aggregate:?}");
+}
+
+fn random_points(n: usize, seed: u64) -> Vec<Model> {
+    let mut s = seed;
+    let mut rnd = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            // The seed's Table 4 and 5 ranges.
+            let p = Params {
+                up_fue2_start: 15.0 + 3.0 * rnd(),
+                up_hyd_start: 12.0 + rnd(),
+                up_pit2_start: 9.0 + 3.0 * rnd(),
+                down_fue2_start: 45.0 + 3.0 * rnd(),
+                down_hyd_start: 39.0 + 3.0 * rnd(),
+                down_pit2_start: 39.0 + 3.0 * rnd(),
+                ..Params::default()
+            };
+            Model::new(p).unwrap()
+        })
+        .collect()
+}
+
+/// f32 lockstep against f64 lockstep within the budget of `integrate::budget`
+/// (the error budget the GPU kernel has to meet), at the defaults and at 95
+/// random points of the seed's timing ranges.
+#[test]
+fn f32_within_budget() {
+    let mut models = vec![Model::default()];
+    models.extend(random_points(95, 7));
+    let low = lockstep::run::<f32, 16>(&models).unwrap();
+    let high = lockstep::run::<f64, 8>(&models).unwrap();
+    for (i, m) in models.iter().enumerate() {
+        if let Err(v) = budget::check(m, &low[i], &high[i]) {
+            panic!("run {i}: {v:#?}");
+        }
+    }
+}
+
+/// A lane's result does not depend on its group or its neighbours: the same
+/// run alone (one lane) and in lane 11 of a 16-lane group gives identical bits.
+#[test]
+fn lanes_are_independent() {
+    let mut models = random_points(16, 3);
+    let alone = lockstep::run_traced::<f32, 1>(&models[11], |_, _| {});
+    let batch = lockstep::run::<f32, 16>(&models).unwrap();
+    assert_eq!(alone, batch[11]);
+    models.truncate(13);
+    let alone = lockstep::run_traced::<f64, 1>(&models[12], |_, _| {});
+    assert_eq!(alone, lockstep::run::<f64, 8>(&models).unwrap()[12]);
+}
+
+/// A pressure too low for μ_s·N to reach the reaction torque: `no_lock`, with
+/// the responses still reported, from every integrator.
+#[test]
+fn too_little_pressure_is_no_lock() {
+    let m = model(&["clutch.pressure_max=2e5"]);
+    let r = reference::run(&m, tol(1e-9)).outcome;
+    let a = lockstep::run::<f32, 16>(std::slice::from_ref(&m))
+        .unwrap()
+        .remove(0);
+    let b = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+        .unwrap()
+        .remove(0);
+    for o in [&r, &a, &b] {
+        assert_eq!(o.status, Status::NoLock);
+        assert!(o.get("up.engine_speed.overshoot").is_some());
+        assert!(o.get("up.lock_time").is_none());
+    }
+}
+
+/// An unstable step (RK4 at dt = 0.1 s against ~30 Hz shaft modes) blows up:
+/// `non_finite`, every response empty, no panic.
+#[test]
+fn blow_up_is_non_finite() {
+    let m = model(&["sim.dt=0.1"]);
+    for o in [
+        lockstep::run::<f32, 16>(std::slice::from_ref(&m))
+            .unwrap()
+            .remove(0),
+        lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+            .unwrap()
+            .remove(0),
+    ] {
+        assert_eq!(o.status, Status::NonFinite);
+        assert!(o.responses.iter().all(Option::is_none));
+    }
+}
