@@ -36,10 +36,11 @@ pub trait Element:
 }
 
 /// e^x for x ≤ 0 (clamped below): Cody–Waite reduction x = n·ln2 + r, |r| ≤ ln2/2,
-/// a Taylor polynomial for e^r and 2^n built from the exponent bits. Branch-free,
-/// so it vectorises; relative error below 2 ulp of the type.
+/// a Taylor polynomial for e^r and 2^n built from the exponent bits. Branch-free
+/// and free of float-to-int casts (Rust's saturating `as` is scalar code), so it
+/// vectorises; relative error below 2 ulp of the type.
 macro_rules! exp_impl {
-    ($t:ty, $int:ty, $bits:ty, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, [$($c:expr),*]) => {
+    ($t:ty, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, [$($c:expr),*]) => {
         #[inline(always)]
         fn exp(self) -> Self {
             let x = Element::min(Element::max(self, $lo), 0.0);
@@ -50,8 +51,11 @@ macro_rules! exp_impl {
             for &c in coeffs.iter().rev() {
                 p = p * r + c;
             }
-            let scale = <$t>::from_bits((((n as $int) + $bias) as $bits) << $mant);
-            p * scale
+            // 2^mant + (n + bias) holds the biased exponent n + bias in its low
+            // mantissa bits; shifted into the exponent field it is 2^n.
+            let magic: $t = (1u64 << $mant) as $t;
+            let biased = (n + $bias as $t + magic).to_bits() - magic.to_bits();
+            p * <$t>::from_bits(biased << $mant)
         }
     };
 }
@@ -88,8 +92,6 @@ impl Element for f32 {
     }
     exp_impl!(
         f32,
-        i32,
-        u32,
         23,
         127,
         -87.0,
@@ -140,8 +142,6 @@ impl Element for f64 {
     }
     exp_impl!(
         f64,
-        i64,
-        u64,
         52,
         1023,
         -708.0,

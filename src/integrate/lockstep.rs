@@ -10,6 +10,10 @@
 //! span can be chunked like the GPU's dispatches.
 
 use rayon::prelude::*;
+// Loops over the 11 states and 11 signals are unrolled by `seq!`: left as loops,
+// LLVM vectorises them across the state index (gathers and scatters over the
+// packs) instead of across the lanes.
+use seq_macro::seq;
 
 use super::lanes::{Element, Mask, Pack};
 use crate::metrics::{Outcome, SignalSummary, StatusFlags, WindowSummary, windows_of};
@@ -144,6 +148,8 @@ pub struct GridMismatch {
 }
 
 /// A batch of runs advanced together, in precision E with W lanes per group.
+const _: () = assert!(ix::N == 11 && sig::N == 11, "the seq! loops below count to 11");
+
 pub struct Lockstep<E: Element, const W: usize> {
     groups: Vec<Group<E, W>>,
     runs: usize,
@@ -612,11 +618,11 @@ impl<E: Element, const W: usize> Group<E, W> {
                 a.max[w] = *s;
                 a.min[w] = *s;
             } else {
-                for i in 0..sig::N {
+                seq!(i in 0..11 {
                     a.max[w][i] = a.max[w][i].max(s[i]);
                     a.min[w][i] = a.min[w][i].min(s[i]);
                     a.rate[w][i] = a.rate[w][i].max((s[i] - a.prev[i]).abs() * inv_dt);
-                }
+                });
             }
             a.last[w] = *s;
         }
@@ -653,11 +659,11 @@ impl<E: Element, const W: usize> Group<E, W> {
         // y ← y + dt/6·(f1 + 2f2 + 2f3 + f4), summed with compensation.
         let mut yn = y;
         let mut carry = self.s.carry;
-        for i in 0..ix::N {
+        seq!(i in 0..11 {
             let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + carry[i];
             yn[i] = y[i] + inc;
             carry[i] = inc - (yn[i] - y[i]);
-        }
+        });
 
         // clutch_energy: μ_d·N(t_k)·|ω_R2(t_k)|·dt over steps in the window with m ≠ 0.
         let slip_power = P::select(
@@ -709,9 +715,9 @@ impl<E: Element, const W: usize> Group<E, W> {
         carry[ix::OMEGA_C] = P::select(lock, zero, carry[ix::OMEGA_C]);
 
         let mut finite = Mask::splat(true);
-        for v in &yn {
-            finite = finite & v.is_finite();
-        }
+        seq!(i in 0..11 {
+            finite = finite & yn[i].is_finite();
+        });
         self.acc.non_finite = self.acc.non_finite | !finite;
 
         // Event metrics: the first step-end time t_(k+1) in each window.
@@ -791,9 +797,9 @@ fn axpy<E: Element, const W: usize>(
     s: P<E, W>,
 ) -> [P<E, W>; ix::N] {
     let mut out = *y;
-    for i in 0..ix::N {
+    seq!(i in 0..11 {
         out[i] = y[i] + s * f[i];
-    }
+    });
     out
 }
 
