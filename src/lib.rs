@@ -5,7 +5,9 @@
 // Index loops over lanes and state components mirror the WGSL kernel's.
 #![allow(clippy::needless_range_loop)]
 
+pub mod backend;
 pub mod integrate;
 pub mod metrics;
 pub mod model;
 pub mod report;
+pub mod sweep;

@@ -8,9 +8,13 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 
+use shiftsweep::backend::{Backend, CpuLockstep};
 use shiftsweep::integrate::{self, Method, Precision, reference};
 use shiftsweep::model::{Bound, Model, Params, SCALAR_KEYS, WINDOW_KEYS};
 use shiftsweep::report::{self, TraceWriter};
+use shiftsweep::sweep::SweepPlan;
+use shiftsweep::sweep::merge::{self, MergeError};
+use shiftsweep::sweep::run::{self as sweep_run, RunError, Shard};
 
 #[derive(Parser)]
 #[command(
@@ -27,8 +31,54 @@ struct Cli {
 enum Command {
     /// One run of the default (or given) model and schedule; prints every response.
     Simulate(SimulateArgs),
+    /// Runs every point of a sweep file; one CSV row per run.
+    Sweep(SweepArgs),
+    /// Rejoins the parts of a sharded sweep into the unsharded file.
+    Merge(MergeArgs),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BackendArg {
+    /// The best available: the CPU lockstep backend.
+    Auto,
+    /// The lockstep integrator on every core (rayon, SIMD lanes).
+    Cpu,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// The sweep file (TOML).
+    spec: PathBuf,
+    /// The results CSV; its meta file is written beside it (FILE.csv.meta.json).
+    #[arg(long, value_name = "FILE.csv")]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
+    #[arg(long, value_enum, default_value = "f32")]
+    precision: PrecisionArg,
+    /// Only the runs with run % N == K (for job arrays); rejoin with `merge`.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
+    /// Continue an interrupted sweep from FILE.csv.partial.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Runs per checkpointed chunk (default: about a second of work).
+    #[arg(long, value_name = "N")]
+    chunk: Option<usize>,
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The parts (each with its .meta.json beside it).
+    #[arg(required = true)]
+    parts: Vec<PathBuf>,
+    #[arg(long, value_name = "FILE.csv")]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -131,10 +181,9 @@ fn simulate(args: &SimulateArgs) -> Result<(), Failure> {
         )));
     }
     let model = Model::new(params).map_err(bad)?;
-    let method = match (args.integrator, args.precision) {
-        (IntegratorArg::Rk4, PrecisionArg::F32) => Method::Rk4(Precision::F32),
-        (IntegratorArg::Rk4, PrecisionArg::F64) => Method::Rk4(Precision::F64),
-        (IntegratorArg::Reference, _) => Method::Reference(reference::Tolerance {
+    let method = match args.integrator {
+        IntegratorArg::Rk4 => Method::Rk4(precision(args.precision)),
+        IntegratorArg::Reference => Method::Reference(reference::Tolerance {
             rtol: args.rtol,
             ..Default::default()
         }),
@@ -168,6 +217,84 @@ fn simulate(args: &SimulateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+fn precision(p: PrecisionArg) -> Precision {
+    match p {
+        PrecisionArg::F32 => Precision::F32,
+        PrecisionArg::F64 => Precision::F64,
+    }
+}
+
+/// A file we are about to write must have an existing directory.
+fn check_out_dir(out: &std::path::Path) -> Result<(), Failure> {
+    let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
+    match dir {
+        Some(d) if !d.is_dir() => Err(bad(anyhow::anyhow!(
+            "{}: the directory {} does not exist",
+            out.display(),
+            d.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn sweep(args: &SweepArgs) -> Result<(), Failure> {
+    let plan = SweepPlan::load(&args.spec).map_err(bad)?;
+    check_out_dir(&args.out)?;
+    let backend: Box<dyn Backend> = match args.backend {
+        BackendArg::Auto | BackendArg::Cpu => Box::new(CpuLockstep {
+            precision: precision(args.precision),
+        }),
+    };
+    let opts = sweep_run::Options {
+        shard: args.shard,
+        resume: args.resume,
+        progress: !args.quiet,
+        chunk: args.chunk,
+    };
+    let runs = sweep_run::shard_runs(plan.runs(), args.shard).len();
+    if !args.quiet {
+        eprintln!(
+            "{}: {runs} runs on {} ({}), {}",
+            plan.name,
+            backend.name(),
+            backend.adapter(),
+            backend.precision().name()
+        );
+    }
+    let summary =
+        sweep_run::run(&plan, backend.as_ref(), &opts, &args.out).map_err(|e| match e {
+            RunError::Resume { .. } => bad(e),
+            RunError::Io { .. } => Failure::from(e),
+        })?;
+    if !args.quiet {
+        eprintln!(
+            "{}: {} rows ({} computed) in {:.2} s, {:.0} runs/s, {:.3e} steps/s",
+            args.out.display(),
+            summary.rows,
+            summary.computed,
+            summary.wall_s,
+            summary.runs_per_s,
+            summary.meta["steps_per_s"].as_f64().unwrap_or(0.0)
+        );
+    }
+    Ok(())
+}
+
+fn merge_parts(args: &MergeArgs) -> Result<(), Failure> {
+    check_out_dir(&args.out)?;
+    let parts: Vec<&std::path::Path> = args.parts.iter().map(|p| p.as_path()).collect();
+    let rows = merge::merge(&parts, &args.out).map_err(|e| match e {
+        MergeError::Mismatch(_) => bad(e),
+        MergeError::Io { .. } => Failure::from(e),
+    })?;
+    eprintln!(
+        "{}: {rows} rows from {} parts",
+        args.out.display(),
+        parts.len()
+    );
+    Ok(())
+}
+
 fn keys() {
     let p = Params::default();
     let w = SCALAR_KEYS.iter().map(|k| k.0.len()).max().unwrap_or(0);
@@ -193,6 +320,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(args) => simulate(args),
+        Command::Sweep(args) => sweep(args),
+        Command::Merge(args) => merge_parts(args),
         Command::Keys => {
             keys();
             Ok(())

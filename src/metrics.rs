@@ -249,17 +249,63 @@ pub struct StatusFlags {
     pub engaged_at_down_end: Option<bool>,
 }
 
+/// The floating-point type a run was integrated in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F32,
+    F64,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+
+    /// A value in the shortest form that round-trips at this precision: an f32
+    /// result is written as the f32 it is ("152.926"), not its f64 widening.
+    pub fn format(self, x: f64) -> String {
+        match self {
+            Precision::F32 => format!("{:?}", x as f32),
+            Precision::F64 => format!("{x:?}"),
+        }
+    }
+
+    /// The f64 that [`Precision::format`]'s text denotes (for JSON numbers).
+    pub fn shortest(self, x: f64) -> f64 {
+        match self {
+            Precision::F32 => self.format(x).parse().expect("a formatted float parses"),
+            Precision::F64 => x,
+        }
+    }
+}
+
+/// t_k = k·dt, computed as k/(1/dt) where 1/dt is whole (1e-3 → 1000), so
+/// that grid times print as 13.591 rather than 13.591000000000001.
+pub fn grid_time(k: usize, dt: f64) -> f64 {
+    let per_s = 1.0 / dt;
+    if (per_s - per_s.round()).abs() <= 1e-9 * per_s {
+        k as f64 / per_s.round()
+    } else {
+        k as f64 * dt
+    }
+}
+
 /// One run's result: status and every response (None where an event did not
 /// occur, or every one for a non-finite run).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
     pub status: Status,
     pub responses: Vec<Option<f64>>,
+    pub precision: Precision,
 }
 
 impl Outcome {
     /// Reduces the window summaries to the catalogue's responses.
-    pub fn new(windows: &[WindowSummary; 2], flags: &StatusFlags) -> Outcome {
+    pub fn new(windows: &[WindowSummary; 2], flags: &StatusFlags, precision: Precision) -> Outcome {
         let status = Status::from_flags(flags);
         let responses = catalogue()
             .into_iter()
@@ -280,7 +326,11 @@ impl Outcome {
                 }
             })
             .collect();
-        Outcome { status, responses }
+        Outcome {
+            status,
+            responses,
+            precision,
+        }
     }
 
     /// The value of a named response.

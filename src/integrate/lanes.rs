@@ -23,8 +23,8 @@ pub trait Element:
     + Neg<Output = Self>
     + 'static
 {
-    /// The name used in CLI flags and meta files.
-    const NAME: &'static str;
+    /// The precision this element type integrates in.
+    const PRECISION: crate::metrics::Precision;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
@@ -61,7 +61,7 @@ macro_rules! exp_impl {
 }
 
 impl Element for f32 {
-    const NAME: &'static str = "f32";
+    const PRECISION: crate::metrics::Precision = crate::metrics::Precision::F32;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
         x as f32
@@ -111,7 +111,7 @@ impl Element for f32 {
 }
 
 impl Element for f64 {
-    const NAME: &'static str = "f64";
+    const PRECISION: crate::metrics::Precision = crate::metrics::Precision::F64;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
         x

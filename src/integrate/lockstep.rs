@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use seq_macro::seq;
 
 use super::lanes::{Element, Mask, Pack};
-use crate::metrics::{Outcome, SignalSummary, StatusFlags, WindowSummary, windows_of};
+use crate::metrics::{Outcome, SignalSummary, StatusFlags, WindowSummary, grid_time, windows_of};
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
 
@@ -148,7 +148,10 @@ pub struct GridMismatch {
 }
 
 /// A batch of runs advanced together, in precision E with W lanes per group.
-const _: () = assert!(ix::N == 11 && sig::N == 11, "the seq! loops below count to 11");
+const _: () = assert!(
+    ix::N == 11 && sig::N == 11,
+    "the seq! loops below count to 11"
+);
 
 pub struct Lockstep<E: Element, const W: usize> {
     groups: Vec<Group<E, W>>,
@@ -265,12 +268,34 @@ pub fn run_traced<E: Element, const W: usize>(
     g.outcome(0, grid.dt)
 }
 
+/// The vector instruction set the lockstep integrator uses on this processor.
+pub fn vector_isa() -> &'static str {
+    dispatch::isa()
+}
+
 /// Runtime choice of the widest vector instructions the processor has: the same
 /// generic step loop compiled three times (AVX-512, AVX2+FMA, baseline). No
 /// floating-point contraction happens in any of them, so all three give the
 /// same bits.
 mod dispatch {
     use super::{Element, Grid, Group};
+
+    /// The instruction set `advance` picks on this processor.
+    pub(super) fn isa() -> &'static str {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+            {
+                return "avx512";
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return "avx2";
+            }
+        }
+        "baseline"
+    }
 
     pub(super) fn advance<E: Element, const W: usize>(
         g: &mut Group<E, W>,
@@ -279,18 +304,12 @@ mod dispatch {
         k1: usize,
     ) {
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512dq")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-            {
-                // SAFETY: the features were detected on this processor.
-                return unsafe { advance_avx512(g, grid, k0, k1) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: as above.
-                return unsafe { advance_avx2(g, grid, k0, k1) };
-            }
+        match isa() {
+            // SAFETY: `isa` detected the features on this processor.
+            "avx512" => return unsafe { advance_avx512(g, grid, k0, k1) },
+            // SAFETY: as above.
+            "avx2" => return unsafe { advance_avx2(g, grid, k0, k1) },
+            _ => {}
         }
         g.advance(grid, k0, k1)
     }
@@ -773,7 +792,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             }),
             events: std::array::from_fn(|e| {
                 let k = v(&a.events[w][e]);
-                (!k.is_nan()).then_some(k * dt)
+                (!k.is_nan()).then(|| grid_time(k as usize, dt))
             }),
             clutch_energy: v(&a.clutch_energy[w]),
         });
@@ -785,7 +804,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             locked_at_up_end: (!up_end.is_nan()).then_some(up_end == 0.0),
             engaged_at_down_end: (!down_end.is_nan()).then_some(down_end < 0.0),
         };
-        Outcome::new(&windows, &flags)
+        Outcome::new(&windows, &flags, E::PRECISION)
     }
 }
 

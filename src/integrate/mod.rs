@@ -11,22 +11,7 @@ use crate::metrics::Outcome;
 use crate::model::Model;
 use crate::model::rhs::sig;
 
-/// The floating-point type of a lockstep run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Precision {
-    F32,
-    F64,
-}
-
-impl Precision {
-    pub fn name(self) -> &'static str {
-        match self {
-            Precision::F32 => "f32",
-            Precision::F64 => "f64",
-        }
-    }
-}
+pub use crate::metrics::Precision;
 
 /// How one run is integrated.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -6,7 +6,7 @@
 //! lockstep integrator; the clutch energy and the energy ledger are integrated
 //! as quadratures.
 
-use crate::metrics::{Accumulator, Outcome, StatusFlags};
+use crate::metrics::{Accumulator, Outcome, StatusFlags, grid_time};
 use crate::model::rhs::{ClutchMode, Eval, OwcRegime, sig};
 use crate::model::{Model, ix, schedule};
 
@@ -347,7 +347,7 @@ pub fn run_sampled(model: &Model, tol: Tolerance, mut sampler: impl FnMut(Sample
                     flags: &mut StatusFlags,
                     next_k: &mut usize| {
         while *next_k <= steps {
-            let tk = *next_k as f64 * dt;
+            let tk = grid_time(*next_k, dt);
             if tk > upto + 1e-12 * t_end {
                 break;
             }
@@ -586,7 +586,7 @@ pub fn run_sampled(model: &Model, tol: Tolerance, mut sampler: impl FnMut(Sample
         summaries[w].clutch_energy = slip_at[w][1] - slip_at[w][0];
     }
     Run {
-        outcome: Outcome::new(&summaries, &flags),
+        outcome: Outcome::new(&summaries, &flags, crate::metrics::Precision::F64),
         events,
         steps_accepted: accepted,
         steps_rejected: rejected,

@@ -6,6 +6,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+pub mod results;
+
 use serde_json::{Map, Value, json};
 
 use crate::metrics::{Outcome, catalogue};
@@ -44,7 +46,8 @@ pub fn responses_table(o: &Outcome) -> String {
 pub fn responses_json(o: &Outcome) -> Value {
     let mut responses = Map::new();
     for (r, v) in catalogue().into_iter().zip(&o.responses) {
-        responses.insert(r.name(), v.map_or(Value::Null, |x| json!(x)));
+        let value = v.map(|x| json!(o.precision.shortest(x)));
+        responses.insert(r.name(), value.unwrap_or(Value::Null));
     }
     json!({ "status": o.status.name(), "responses": responses })
 }
@@ -117,7 +120,7 @@ impl TraceWriter {
         if self.error.is_some() || (k % self.every != 0 && k != self.last) {
             return;
         }
-        let mut line = fmt_float(k as f64 * self.dt);
+        let mut line = fmt_float(crate::metrics::grid_time(k, self.dt));
         for &v in signals {
             line.push(',');
             line.push_str(&fmt_float(v));

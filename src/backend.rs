@@ -1,0 +1,123 @@
+//! Backends: what turns a batch of models into outcomes. The CPU lockstep
+//! backend runs the lockstep integrator over all cores; the reference backend
+//! runs the f64 adaptive integrator (for validation). Backends know nothing of
+//! files or sweep specs.
+
+use rayon::prelude::*;
+
+use crate::integrate::{Precision, lockstep, reference};
+use crate::metrics::Outcome;
+use crate::model::Model;
+
+/// Steps advanced between progress reports.
+const SLICE_STEPS: usize = 2_000;
+
+/// A way to integrate batches of runs.
+pub trait Backend: Sync {
+    /// `cpu`, `gpu` or `reference`.
+    fn name(&self) -> &'static str;
+    /// The device: processor or adapter name and driver.
+    fn adapter(&self) -> String;
+    fn precision(&self) -> Precision;
+    /// A batch size that keeps the device busy for about a second.
+    fn chunk_runs(&self) -> usize;
+    /// Integrates every model (sharing sim.dt, sim.t_end and the windows),
+    /// calling `progress(fraction)` as the time span advances.
+    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome>;
+}
+
+/// The lockstep integrator on the CPU, rayon over lane groups.
+pub struct CpuLockstep {
+    pub precision: Precision,
+}
+
+fn run_lockstep<E: crate::integrate::lanes::Element, const W: usize>(
+    models: &[Model],
+    progress: &dyn Fn(f64),
+) -> Vec<Outcome> {
+    let mut batch = lockstep::Lockstep::<E, W>::new(models).expect("a plan's runs share the grid");
+    loop {
+        let (done, total) = batch.progress();
+        progress(done as f64 / total as f64);
+        if done == total {
+            break;
+        }
+        batch.advance(SLICE_STEPS);
+    }
+    batch.finish()
+}
+
+impl Backend for CpuLockstep {
+    fn name(&self) -> &'static str {
+        "cpu"
+    }
+
+    fn adapter(&self) -> String {
+        format!(
+            "{} ({} threads, {})",
+            cpu_name(),
+            rayon::current_num_threads(),
+            lockstep::vector_isa()
+        )
+    }
+
+    fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    fn chunk_runs(&self) -> usize {
+        16 * 16 * rayon::current_num_threads()
+    }
+
+    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
+        match self.precision {
+            Precision::F32 => run_lockstep::<f32, 16>(models, progress),
+            Precision::F64 => run_lockstep::<f64, 8>(models, progress),
+        }
+    }
+}
+
+/// The f64 reference integrator, one run per task.
+pub struct Reference {
+    pub tolerance: reference::Tolerance,
+}
+
+impl Backend for Reference {
+    fn name(&self) -> &'static str {
+        "reference"
+    }
+
+    fn adapter(&self) -> String {
+        format!("{} ({} threads)", cpu_name(), rayon::current_num_threads())
+    }
+
+    fn precision(&self) -> Precision {
+        Precision::F64
+    }
+
+    fn chunk_runs(&self) -> usize {
+        8 * rayon::current_num_threads()
+    }
+
+    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
+        let out = models
+            .par_iter()
+            .map(|m| reference::run(m, self.tolerance).outcome)
+            .collect();
+        progress(1.0);
+        out
+    }
+}
+
+/// The processor's model name (Linux), else the architecture.
+fn cpu_name() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|n| n.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+}

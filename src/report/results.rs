@@ -1,0 +1,41 @@
+//! The results CSV of DESIGN.md: header `run,<factors...>,status,<responses...>`,
+//! one row per run in plan order, floats in shortest round-trip form, empty
+//! cells for responses that did not occur.
+
+use crate::metrics::{Outcome, response_names};
+
+use super::fmt_float;
+
+/// The header line (without newline).
+pub fn header(factors: &[String], responses: &[usize]) -> String {
+    let names = response_names();
+    let mut cols = vec!["run".to_string()];
+    cols.extend(factors.iter().cloned());
+    cols.push("status".into());
+    cols.extend(responses.iter().map(|&i| names[i].clone()));
+    cols.join(",")
+}
+
+/// One row (with its newline).
+pub fn row(run: usize, point: &[f64], outcome: &Outcome, responses: &[usize]) -> String {
+    let mut line = run.to_string();
+    for &x in point {
+        line.push(',');
+        line.push_str(&fmt_float(x));
+    }
+    line.push(',');
+    line.push_str(outcome.status.name());
+    for &i in responses {
+        line.push(',');
+        if let Some(v) = outcome.responses[i] {
+            line.push_str(&outcome.precision.format(v));
+        }
+    }
+    line.push('\n');
+    line
+}
+
+/// The run index a row starts with.
+pub fn row_run(line: &str) -> Option<usize> {
+    line.split(',').next()?.parse().ok()
+}

@@ -1,0 +1,171 @@
+//! `merge`: rejoins the parts of a sharded sweep into the file the unsharded
+//! sweep would have written, after checking that the parts share one sweep
+//! file (hash) and header and that every run appears exactly once.
+
+use std::io::Write;
+use std::path::Path;
+
+use thiserror::Error;
+
+use super::run::sidecar;
+use crate::report::{AtomicFile, results};
+
+#[derive(Debug, Error)]
+pub enum MergeError {
+    /// Parts that do not fit together: bad input.
+    #[error("{0}")]
+    Mismatch(String),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+struct Part {
+    path: String,
+    header: String,
+    rows: Vec<(usize, String)>,
+    meta: serde_json::Value,
+}
+
+fn read_part(path: &Path) -> Result<Part, MergeError> {
+    let shown = path.display().to_string();
+    let io = |source| MergeError::Io {
+        path: shown.clone(),
+        source,
+    };
+    let text = std::fs::read_to_string(path).map_err(io)?;
+    let meta_path = sidecar(path, ".meta.json");
+    let meta: serde_json::Value = std::fs::read(&meta_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .ok_or_else(|| {
+            MergeError::Mismatch(format!(
+                "{shown}: its meta file {} is missing or unreadable (is the part complete?)",
+                meta_path.display()
+            ))
+        })?;
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .ok_or_else(|| MergeError::Mismatch(format!("{shown}: empty file")))?
+        .to_string();
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let run = results::row_run(line).ok_or_else(|| {
+            MergeError::Mismatch(format!("{shown}: line {} has no run index", i + 2))
+        })?;
+        rows.push((run, format!("{line}\n")));
+    }
+    Ok(Part {
+        path: shown,
+        header,
+        rows,
+        meta,
+    })
+}
+
+/// Merges `parts` into `out` (and its meta file). Returns the number of rows.
+pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
+    if parts.is_empty() {
+        return Err(MergeError::Mismatch("no parts to merge".into()));
+    }
+    let parts: Vec<Part> = parts
+        .iter()
+        .map(|p| read_part(p))
+        .collect::<Result<_, _>>()?;
+    let first = &parts[0];
+    let hash = &first.meta["spec"]["hash"];
+    let total = first.meta["runs"].as_u64().ok_or_else(|| {
+        MergeError::Mismatch(format!("{}: its meta file has no run count", first.path))
+    })? as usize;
+    for p in &parts[1..] {
+        if &p.meta["spec"]["hash"] != hash {
+            return Err(MergeError::Mismatch(format!(
+                "{} and {} come from different sweep files (spec hashes differ)",
+                first.path, p.path
+            )));
+        }
+        if p.header != first.header {
+            return Err(MergeError::Mismatch(format!(
+                "{} and {} have different columns",
+                first.path, p.path
+            )));
+        }
+        for key in ["backend", "precision"] {
+            if p.meta[key] != first.meta[key] {
+                return Err(MergeError::Mismatch(format!(
+                    "{} and {} differ in {key} ({} vs {})",
+                    first.path, p.path, first.meta[key], p.meta[key]
+                )));
+            }
+        }
+    }
+    let mut slots: Vec<Option<(&str, &String)>> = vec![None; total];
+    for p in &parts {
+        for (run, line) in &p.rows {
+            let slot = slots.get_mut(*run).ok_or_else(|| {
+                MergeError::Mismatch(format!(
+                    "{}: run {run} is beyond the sweep's {total} runs",
+                    p.path
+                ))
+            })?;
+            if let Some((other, _)) = slot {
+                return Err(MergeError::Mismatch(format!(
+                    "run {run} appears twice ({other} and {})",
+                    p.path
+                )));
+            }
+            *slot = Some((&p.path, line));
+        }
+    }
+    let missing: Vec<usize> = (0..total).filter(|&r| slots[r].is_none()).collect();
+    if !missing.is_empty() {
+        let shown: Vec<String> = missing.iter().take(10).map(|r| r.to_string()).collect();
+        return Err(MergeError::Mismatch(format!(
+            "{} of {total} runs are missing: {}{}",
+            missing.len(),
+            shown.join(", "),
+            if missing.len() > 10 { ", …" } else { "" }
+        )));
+    }
+    let io = |path: &Path| {
+        let shown = path.display().to_string();
+        move |source| MergeError::Io {
+            path: shown.clone(),
+            source,
+        }
+    };
+    let mut f = AtomicFile::create(out).map_err(io(out))?;
+    writeln!(f.writer(), "{}", first.header).map_err(io(out))?;
+    for (_, line) in slots.into_iter().flatten() {
+        f.writer().write_all(line.as_bytes()).map_err(io(out))?;
+    }
+    let mut meta = first.meta.clone();
+    let wall: f64 = parts
+        .iter()
+        .filter_map(|p| p.meta["wall_time_s"].as_f64())
+        .sum();
+    let computed: u64 = parts
+        .iter()
+        .filter_map(|p| p.meta["computed_runs"].as_u64())
+        .sum();
+    meta["shard"] = serde_json::Value::Null;
+    meta["rows"] = total.into();
+    meta["wall_time_s"] = wall.into();
+    meta["computed_runs"] = computed.into();
+    meta["merged_from"] = parts
+        .iter()
+        .map(|p| p.path.clone())
+        .collect::<Vec<_>>()
+        .into();
+    let meta_path = sidecar(out, ".meta.json");
+    let mut mf = AtomicFile::create(&meta_path).map_err(io(&meta_path))?;
+    serde_json::to_writer_pretty(mf.writer(), &meta).map_err(|e| io(&meta_path)(e.into()))?;
+    mf.writer().write_all(b"\n").map_err(io(&meta_path))?;
+    f.commit().map_err(io(out))?;
+    mf.commit().map_err(io(&meta_path))?;
+    Ok(total)
+}

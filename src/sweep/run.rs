@@ -1,0 +1,337 @@
+//! Running a plan: chunks of runs through a backend, each finished chunk
+//! appended to `FILE.csv.partial` and synced before the next starts, so a sweep
+//! killed at any moment loses at most the chunk in flight; `resume` picks the
+//! partial file up where it ends. At the end the partial file becomes
+//! `FILE.csv` and `FILE.csv.meta.json` is written beside it.
+
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use thiserror::Error;
+
+use super::SweepPlan;
+use crate::backend::Backend;
+use crate::model::{Params, SCALAR_KEYS};
+use crate::report::{AtomicFile, results};
+
+/// `--shard K/N`: the runs with run % N == K.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let bad = || format!("`{s}`: expected K/N with 0 ≤ K < N");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) = (
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if n == 0 || k >= n {
+            return Err(bad());
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.k, self.n)
+    }
+}
+
+/// How a sweep runs.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    pub shard: Option<Shard>,
+    pub resume: bool,
+    /// Show a progress bar on stderr (only drawn where stderr is a terminal).
+    pub progress: bool,
+    /// Runs per chunk; the backend's choice if None.
+    pub chunk: Option<usize>,
+}
+
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The partial file is not of this sweep, or is damaged: bad input.
+    #[error("{path}: cannot resume: {message}")]
+    Resume { path: String, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// What a finished sweep reports.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    pub rows: usize,
+    /// Rows computed by this call (fewer than `rows` after a resume).
+    pub computed: usize,
+    pub wall_s: f64,
+    pub runs_per_s: f64,
+    pub meta: serde_json::Value,
+}
+
+/// The sidecar that ties a partial file to its sweep.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+struct Journal {
+    hash: String,
+    shard: Option<Shard>,
+    backend: String,
+    precision: String,
+    header: String,
+    /// Wall time spent on the rows already in the partial file, s.
+    elapsed_s: f64,
+}
+
+/// `FILE.csv.meta.json` and friends: the output path with a suffix appended.
+pub fn sidecar(out: &Path, suffix: &str) -> PathBuf {
+    let mut s = out.as_os_str().to_os_string();
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// The runs a shard holds, in plan order.
+pub fn shard_runs(total: usize, shard: Option<Shard>) -> Vec<usize> {
+    match shard {
+        None => (0..total).collect(),
+        Some(s) => (s.k..total).step_by(s.n).collect(),
+    }
+}
+
+/// Every key of a parameter set, for the meta file.
+pub fn params_json(p: &Params) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for (k, _, _) in SCALAR_KEYS {
+        m.insert(k.to_string(), json!(p.get(k).expect("listed key")));
+    }
+    m.insert("windows.up".into(), json!(p.window_up));
+    m.insert("windows.down".into(), json!(p.window_down));
+    serde_json::Value::Object(m)
+}
+
+/// Runs the plan (or its shard) into `out`.
+pub fn run(
+    plan: &SweepPlan,
+    backend: &dyn Backend,
+    opts: &Options,
+    out: &Path,
+) -> Result<Summary, RunError> {
+    let partial = sidecar(out, ".partial");
+    let journal_path = sidecar(out, ".partial.json");
+    let factor_names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
+    let header = results::header(&factor_names, &plan.responses);
+    let runs = shard_runs(plan.runs(), opts.shard);
+    let mut journal = Journal {
+        hash: plan.hash.clone(),
+        shard: opts.shard,
+        backend: backend.name().to_string(),
+        precision: backend.precision().name().to_string(),
+        header: header.clone(),
+        elapsed_s: 0.0,
+    };
+
+    let mut done = 0;
+    let mut file = if opts.resume && partial.exists() {
+        let (f, rows, elapsed) = reopen(&partial, &journal_path, &journal, &runs)?;
+        journal.elapsed_s = elapsed;
+        done = rows;
+        f
+    } else {
+        let mut f = File::create(&partial).map_err(io(&partial))?;
+        writeln!(f, "{header}").map_err(io(&partial))?;
+        f.sync_data().map_err(io(&partial))?;
+        f
+    };
+    write_journal(&journal_path, &journal)?;
+
+    let bar = progress_bar(opts.progress, runs.len() as u64, done as u64);
+    let start = Instant::now();
+    let prior_s = journal.elapsed_s;
+    let chunk = opts.chunk.unwrap_or_else(|| backend.chunk_runs()).max(1);
+    let computed = runs.len() - done;
+    for ids in runs[done..].chunks(chunk) {
+        let models: Vec<_> = ids.iter().map(|&r| plan.model(r)).collect();
+        let base = bar.position();
+        let outcomes = backend.run(&models, &|f| {
+            bar.set_position(base + (f * ids.len() as f64) as u64)
+        });
+        let mut text = String::new();
+        for (&r, o) in ids.iter().zip(&outcomes) {
+            text.push_str(&results::row(r, &plan.points[r], o, &plan.responses));
+        }
+        file.write_all(text.as_bytes()).map_err(io(&partial))?;
+        file.sync_data().map_err(io(&partial))?;
+        bar.set_position(base + ids.len() as u64);
+        journal.elapsed_s = prior_s + start.elapsed().as_secs_f64();
+        write_journal(&journal_path, &journal)?;
+    }
+    bar.finish_and_clear();
+    drop(file);
+    let wall_this = start.elapsed().as_secs_f64();
+    let wall = prior_s + wall_this;
+    let runs_per_s = if wall_this > 0.0 {
+        computed as f64 / wall_this
+    } else {
+        0.0
+    };
+    let p = &plan.base;
+    let meta = json!({
+        "spec": { "name": plan.name, "hash": plan.hash },
+        "design": design_name(plan),
+        "factors": plan.factors.iter().map(|f| json!({"name": f.name, "key": f.key, "low": f.low, "high": f.high})).collect::<Vec<_>>(),
+        "model": params_json(p),
+        "runs": plan.runs(),
+        "rows": runs.len(),
+        "shard": opts.shard.map(|s| s.to_string()),
+        "backend": backend.name(),
+        "adapter": backend.adapter(),
+        "precision": backend.precision().name(),
+        "dt": p.dt,
+        "t_end": p.t_end,
+        "steps_per_run": p.steps(),
+        "version": env!("CARGO_PKG_VERSION"),
+        "wall_time_s": wall,
+        "computed_runs": computed,
+        "runs_per_s": runs_per_s,
+        "steps_per_s": runs_per_s * p.steps() as f64,
+    });
+    let meta_path = sidecar(out, ".meta.json");
+    let mut mf = AtomicFile::create(&meta_path).map_err(io(&meta_path))?;
+    serde_json::to_writer_pretty(mf.writer(), &meta).map_err(|e| io(&meta_path)(e.into()))?;
+    mf.writer().write_all(b"\n").map_err(io(&meta_path))?;
+    std::fs::rename(&partial, out).map_err(io(out))?;
+    mf.commit().map_err(io(&meta_path))?;
+    let _ = std::fs::remove_file(&journal_path);
+    Ok(Summary {
+        rows: runs.len(),
+        computed,
+        wall_s: wall,
+        runs_per_s,
+        meta,
+    })
+}
+
+fn design_name(plan: &SweepPlan) -> &'static str {
+    use super::spec::DesignSpec::*;
+    match plan.design {
+        Table { .. } => "table",
+        Grid { .. } => "grid",
+        Bbd { .. } => "bbd",
+        Ccd { .. } => "ccd",
+        Lhs { .. } => "lhs",
+        Sobol { .. } => "sobol",
+    }
+}
+
+fn write_journal(path: &Path, j: &Journal) -> Result<(), RunError> {
+    let mut f = AtomicFile::create(path).map_err(io(path))?;
+    serde_json::to_writer(f.writer(), j).map_err(|e| io(path)(e.into()))?;
+    f.commit().map_err(io(path))
+}
+
+/// Opens a partial file to continue it: checks that it belongs to this sweep,
+/// drops a torn last line, checks the rows are the expected runs in order.
+/// Returns the file positioned at its end, the rows kept and the time spent.
+fn reopen(
+    partial: &Path,
+    journal_path: &Path,
+    expect: &Journal,
+    runs: &[usize],
+) -> Result<(File, usize, f64), RunError> {
+    let fail = |message: String| RunError::Resume {
+        path: partial.display().to_string(),
+        message,
+    };
+    let j: Journal = std::fs::read(journal_path)
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok())
+        .ok_or_else(|| {
+            fail(format!(
+                "{} is missing or unreadable",
+                journal_path.display()
+            ))
+        })?;
+    for (what, a, b) in [
+        ("the sweep file (hash)", &j.hash, &expect.hash),
+        ("the backend", &j.backend, &expect.backend),
+        ("the precision", &j.precision, &expect.precision),
+        (
+            "the header (responses or factors)",
+            &j.header,
+            &expect.header,
+        ),
+    ] {
+        if a != b {
+            return Err(fail(format!("{what} differs: `{a}` there, `{b}` now")));
+        }
+    }
+    if j.shard != expect.shard {
+        return Err(fail("it was written for another shard".into()));
+    }
+    let mut f = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(partial)
+        .map_err(io(partial))?;
+    let mut text = String::new();
+    f.read_to_string(&mut text).map_err(io(partial))?;
+    // Keep only complete lines.
+    let keep = text.rfind('\n').map_or(0, |i| i + 1);
+    let lines: Vec<&str> = text[..keep].lines().collect();
+    if lines.first() != Some(&expect.header.as_str()) {
+        return Err(fail("its header is not this sweep's".into()));
+    }
+    let rows = lines.len() - 1;
+    if rows > runs.len() {
+        return Err(fail(format!(
+            "it has {rows} rows, more than the {} runs",
+            runs.len()
+        )));
+    }
+    for (line, &r) in lines[1..].iter().zip(runs) {
+        if results::row_run(line) != Some(r) {
+            return Err(fail(format!(
+                "row `{}` is not run {r}",
+                line.split(',').next().unwrap_or("")
+            )));
+        }
+    }
+    f.set_len(keep as u64).map_err(io(partial))?;
+    f.seek(SeekFrom::End(0)).map_err(io(partial))?;
+    Ok((f, rows, j.elapsed_s))
+}
+
+fn progress_bar(show: bool, len: u64, pos: u64) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(len),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}")
+            .expect("valid template"),
+    );
+    bar.set_position(pos);
+    bar.reset_eta();
+    bar
+}
