@@ -205,6 +205,24 @@ fn shards_merge_into_the_unsharded_file() {
     assert!(!out2.exists());
 }
 
+/// A sweep in the background, one thread, checkpointing every `chunk` runs.
+fn spawn_sweep(spec: &Path, out: &Path, chunk: usize) -> std::process::Child {
+    bin()
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .args(["--chunk", &chunk.to_string()])
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn killed_sweep_resumes_to_the_same_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -217,21 +235,7 @@ fn killed_sweep_resumes_to_the_same_file() {
 
     let out = dir.path().join("killed.csv");
     let partial = dir.path().join("killed.csv.partial");
-    let mut child = bin()
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--chunk",
-            "8",
-        ])
-        .env("RAYON_NUM_THREADS", "1")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_sweep(&spec, &out, 8);
     // Wait until some chunks are on disk, then kill -9.
     let start = Instant::now();
     loop {
@@ -286,19 +290,7 @@ fn resume_refuses_another_sweeps_partial_file() {
     let spec = write(dir.path(), "grid.toml", GRID);
     let out = dir.path().join("r.csv");
     // Leave a partial file behind by killing the first run at once.
-    let mut child = bin()
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--chunk",
-            "1",
-        ])
-        .env("RAYON_NUM_THREADS", "1")
-        .spawn()
-        .unwrap();
+    let mut child = spawn_sweep(&spec, &out, 1);
     let partial = dir.path().join("r.csv.partial");
     let start = Instant::now();
     while !dir.path().join("r.csv.partial.json").exists()

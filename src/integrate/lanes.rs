@@ -35,135 +35,107 @@ pub trait Element:
     fn exp(self) -> Self;
 }
 
-/// e^x for x ≤ 0 (clamped below): Cody–Waite reduction x = n·ln2 + r, |r| ≤ ln2/2,
-/// a Taylor polynomial for e^r and 2^n built from the exponent bits. Branch-free
-/// and free of float-to-int casts (Rust's saturating `as` is scalar code), so it
+/// Implements [`Element`] for a float type. e^x (for x ≤ 0, clamped below) is
+/// Cody–Waite reduction x = n·ln2 + r, |r| ≤ ln2/2, a Taylor polynomial for
+/// e^r and 2^n built from the exponent bits: branch-free and free of
+/// float-to-int casts (Rust's saturating `as` is scalar code), so it
 /// vectorises; relative error below 2 ulp of the type.
-macro_rules! exp_impl {
-    ($t:ty, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, [$($c:expr),*]) => {
-        #[inline(always)]
-        fn exp(self) -> Self {
-            let x = Element::min(Element::max(self, $lo), 0.0);
-            let n = (x * std::f64::consts::LOG2_E as $t + 0.5).floor();
-            let r = (x - n * $ln2_hi) - n * $ln2_lo;
-            let coeffs: &[$t] = &[$($c),*];
-            let mut p: $t = 0.0;
-            for &c in coeffs.iter().rev() {
-                p = p * r + c;
+macro_rules! element_impl {
+    ($t:ident, $precision:ident, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, [$($c:expr),*]) => {
+        impl Element for $t {
+            const PRECISION: crate::metrics::Precision = crate::metrics::Precision::$precision;
+            #[inline(always)]
+            fn from_f64(x: f64) -> Self {
+                x as $t
             }
-            // 2^mant + (n + bias) holds the biased exponent n + bias in its low
-            // mantissa bits; shifted into the exponent field it is 2^n.
-            let magic: $t = (1u64 << $mant) as $t;
-            let biased = (n + $bias as $t + magic).to_bits() - magic.to_bits();
-            p * <$t>::from_bits(biased << $mant)
+            #[inline(always)]
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                $t::sqrt(self)
+            }
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                if self > o { self } else { o }
+            }
+            #[inline(always)]
+            fn min(self, o: Self) -> Self {
+                if self < o { self } else { o }
+            }
+            #[inline(always)]
+            fn abs(self) -> Self {
+                $t::abs(self)
+            }
+            #[inline(always)]
+            fn is_finite(self) -> bool {
+                $t::is_finite(self)
+            }
+            #[inline(always)]
+            fn exp(self) -> Self {
+                let x = Element::min(Element::max(self, $lo), 0.0);
+                let n = (x * std::f64::consts::LOG2_E as $t + 0.5).floor();
+                let r = (x - n * $ln2_hi) - n * $ln2_lo;
+                let coeffs: &[$t] = &[$($c),*];
+                let mut p: $t = 0.0;
+                for &c in coeffs.iter().rev() {
+                    p = p * r + c;
+                }
+                // 2^mant + (n + bias) holds the biased exponent n + bias in its low
+                // mantissa bits; shifted into the exponent field it is 2^n.
+                let magic: $t = (1u64 << $mant) as $t;
+                let biased = (n + $bias as $t + magic).to_bits() - magic.to_bits();
+                p * <$t>::from_bits(biased << $mant)
+            }
         }
     };
 }
 
-impl Element for f32 {
-    const PRECISION: crate::metrics::Precision = crate::metrics::Precision::F32;
-    #[inline(always)]
-    fn from_f64(x: f64) -> Self {
-        x as f32
-    }
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self as f64
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f32::sqrt(self)
-    }
-    #[inline(always)]
-    fn max(self, o: Self) -> Self {
-        if self > o { self } else { o }
-    }
-    #[inline(always)]
-    fn min(self, o: Self) -> Self {
-        if self < o { self } else { o }
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        f32::abs(self)
-    }
-    #[inline(always)]
-    fn is_finite(self) -> bool {
-        f32::is_finite(self)
-    }
-    exp_impl!(
-        f32,
-        23,
-        127,
-        -87.0,
-        0.693_145_75,
-        1.428_606_8e-6,
-        [
-            1.0,
-            1.0,
-            0.5,
-            1.0 / 6.0,
-            1.0 / 24.0,
-            1.0 / 120.0,
-            1.0 / 720.0,
-            1.0 / 5040.0
-        ]
-    );
-}
+element_impl!(
+    f32,
+    F32,
+    23,
+    127,
+    -87.0,
+    0.693_145_75,
+    1.428_606_8e-6,
+    [
+        1.0,
+        1.0,
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0
+    ]
+);
 
-impl Element for f64 {
-    const PRECISION: crate::metrics::Precision = crate::metrics::Precision::F64;
-    #[inline(always)]
-    fn from_f64(x: f64) -> Self {
-        x
-    }
-    #[inline(always)]
-    fn to_f64(self) -> f64 {
-        self
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        f64::sqrt(self)
-    }
-    #[inline(always)]
-    fn max(self, o: Self) -> Self {
-        if self > o { self } else { o }
-    }
-    #[inline(always)]
-    fn min(self, o: Self) -> Self {
-        if self < o { self } else { o }
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        f64::abs(self)
-    }
-    #[inline(always)]
-    fn is_finite(self) -> bool {
-        f64::is_finite(self)
-    }
-    exp_impl!(
-        f64,
-        52,
-        1023,
-        -708.0,
-        6.931_471_803_691_238e-1,
-        1.908_214_929_270_587_7e-10,
-        [
-            1.0,
-            1.0,
-            0.5,
-            1.0 / 6.0,
-            1.0 / 24.0,
-            1.0 / 120.0,
-            1.0 / 720.0,
-            1.0 / 5040.0,
-            1.0 / 40320.0,
-            1.0 / 362880.0,
-            1.0 / 3628800.0,
-            1.0 / 39916800.0,
-            1.0 / 479001600.0
-        ]
-    );
-}
+element_impl!(
+    f64,
+    F64,
+    52,
+    1023,
+    -708.0,
+    6.931_471_803_691_238e-1,
+    1.908_214_929_270_587_7e-10,
+    [
+        1.0,
+        1.0,
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+        1.0 / 40320.0,
+        1.0 / 362880.0,
+        1.0 / 3628800.0,
+        1.0 / 39916800.0,
+        1.0 / 479001600.0
+    ]
+);
 
 /// W values of one quantity, one per lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
