@@ -2,7 +2,7 @@
 //! cores. Throughput is reported in lane-steps (one RK4 step of one run).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use shiftsweep::integrate::lockstep;
+use shiftsweep::integrate::{Precision, lockstep};
 use shiftsweep::model::{Model, Params};
 
 const LANES: usize = 256;
@@ -30,10 +30,10 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements((LANES * steps) as u64));
     g.bench_function("f32", |b| {
-        b.iter(|| lockstep::run::<f32, 16>(&models).unwrap())
+        b.iter(|| lockstep::run(&models, Precision::F32).unwrap())
     });
     g.bench_function("f64", |b| {
-        b.iter(|| lockstep::run::<f64, 8>(&models).unwrap())
+        b.iter(|| lockstep::run(&models, Precision::F64).unwrap())
     });
     g.finish();
 }

@@ -197,7 +197,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Failure> {
         ),
         None => None,
     };
-    let outcome = integrate::simulate(&model, method, |k, s| {
+    let outcome = integrate::simulate(&model, method, &mut |k, s| {
         if let Some(t) = trace.as_mut() {
             t.sample(k, s);
         }
@@ -224,22 +224,25 @@ fn precision(p: PrecisionArg) -> Precision {
     }
 }
 
-/// A file we are about to write must have an existing directory.
-fn check_out_dir(out: &std::path::Path) -> Result<(), Failure> {
-    let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
-    match dir {
-        Some(d) if !d.is_dir() => Err(bad(anyhow::anyhow!(
-            "{}: the directory {} does not exist",
-            out.display(),
-            d.display()
-        ))),
+/// Creates the directory a file will be written into, if it is missing.
+fn make_out_dir(out: &std::path::Path) -> Result<(), Failure> {
+    match out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(d) if !d.is_dir() => std::fs::create_dir_all(d)
+            .with_context(|| {
+                format!(
+                    "{}: cannot create the directory {}",
+                    out.display(),
+                    d.display()
+                )
+            })
+            .map_err(bad),
         _ => Ok(()),
     }
 }
 
 fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec).map_err(bad)?;
-    check_out_dir(&args.out)?;
+    make_out_dir(&args.out)?;
     let backend: Box<dyn Backend> = match args.backend {
         BackendArg::Auto | BackendArg::Cpu => Box::new(CpuLockstep {
             precision: precision(args.precision),
@@ -281,7 +284,7 @@ fn sweep(args: &SweepArgs) -> Result<(), Failure> {
 }
 
 fn merge_parts(args: &MergeArgs) -> Result<(), Failure> {
-    check_out_dir(&args.out)?;
+    make_out_dir(&args.out)?;
     let parts: Vec<&std::path::Path> = args.parts.iter().map(|p| p.as_path()).collect();
     let rows = merge::merge(&parts, &args.out).map_err(|e| match e {
         MergeError::Mismatch(_) => bad(e),

@@ -41,7 +41,11 @@ fn simulate_json_agrees_with_the_library() {
         ..Default::default()
     };
     let m = shiftsweep::model::Model::new(p).unwrap();
-    let lib = shiftsweep::integrate::lockstep::run_traced::<f64, 1>(&m, |_, _| {});
+    let lib = shiftsweep::integrate::lockstep::run_one(
+        &m,
+        shiftsweep::integrate::Precision::F64,
+        &mut |_, _| {},
+    );
     let names = shiftsweep::metrics::response_names();
     let obj = v["responses"].as_object().unwrap();
     assert_eq!(obj.len(), names.len());

@@ -3,7 +3,7 @@
 //! the run statuses of §10.
 
 use shiftsweep::integrate::reference::{self, EventKind, Tolerance};
-use shiftsweep::integrate::{budget, lockstep};
+use shiftsweep::integrate::{Precision, budget, lockstep};
 use shiftsweep::metrics::{Metric, Response, Status, catalogue};
 use shiftsweep::model::rhs::{ClutchMode, sig};
 use shiftsweep::model::{Model, Params, ix};
@@ -26,7 +26,7 @@ fn tol(rtol: f64) -> Tolerance {
 /// The largest |y| of every signal over a reference run: the scale for absolute floors.
 fn signal_scales(m: &Model) -> [f64; sig::N] {
     let mut scale = [0.0f64; sig::N];
-    reference::run_sampled(m, tol(1e-10), |s| {
+    reference::run_sampled(m, tol(1e-10), &mut |s| {
         for (a, v) in scale.iter_mut().zip(s.signals) {
             *a = a.max(v.abs());
         }
@@ -42,7 +42,7 @@ fn signal_scales(m: &Model) -> [f64; sig::N] {
 fn lockstep_holds_the_trim() {
     let m = model(&["sim.t_end=8", "windows.up=[0, 4]", "windows.down=[4, 8]"]);
     let scales = signal_scales(&m);
-    let o = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+    let o = lockstep::run(std::slice::from_ref(&m), Precision::F64)
         .unwrap()
         .remove(0);
     for r in catalogue() {
@@ -64,7 +64,7 @@ fn gear_ratios() {
     let m = Model::default();
     let p = &m.params;
     let mut locked_samples = 0;
-    reference::run_sampled(&m, tol(1e-10), |s| {
+    reference::run_sampled(&m, tol(1e-10), &mut |s| {
         let ratio = s.state[ix::OMEGA_S] / s.state[ix::OMEGA_C];
         if s.mode == ClutchMode::Stuck {
             locked_samples += 1;
@@ -77,14 +77,14 @@ fn gear_ratios() {
     assert!(locked_samples > 20_000, "{locked_samples}");
     // The lockstep twin: ring R2 stays at rest (a2·ω = 0 ⇔ ω_S = i_high·ω_C)
     // from its lock to its unlock, to rounding of the 628 rad/s terms.
-    let o = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+    let o = lockstep::run(std::slice::from_ref(&m), Precision::F64)
         .unwrap()
         .remove(0);
     let (lock, unlock) = (
         o.get("up.lock_time").unwrap(),
         o.get("down.unlock_time").unwrap(),
     );
-    lockstep::run_traced::<f64, 1>(&m, |k, s| {
+    lockstep::run_one(&m, Precision::F64, &mut |k, s| {
         let t = k as f64 * p.dt;
         if t > lock + 1e-9 && t < unlock - 1e-9 {
             assert!(
@@ -109,7 +109,7 @@ fn default_schedule_events() {
     assert_eq!(count(EventKind::Release), 1, "{:?}", r.events);
     assert_eq!(count(EventKind::SlipReversal), 0, "{:?}", r.events);
     assert_eq!(r.outcome.status, Status::Ok);
-    let o = lockstep::run::<f64, 8>(&[m]).unwrap().remove(0);
+    let o = lockstep::run(&[m], Precision::F64).unwrap().remove(0);
     assert_eq!(o.status, Status::Ok);
     for (name, present) in [
         ("up.lock_time", true),
@@ -138,7 +138,7 @@ fn energy_ledger_closes() {
     let m = Model::default();
     let rtol = 1e-10;
     let (mut first, mut worst, mut last) = (None, 0.0f64, None);
-    reference::run_sampled(&m, tol(rtol), |s| {
+    reference::run_sampled(&m, tol(rtol), &mut |s| {
         let total = s.ledger.total();
         let t0 = *first.get_or_insert(total);
         worst = worst.max((total - t0).abs());
@@ -169,7 +169,7 @@ fn lockstep_converges_to_reference() {
     for dt in [2e-3, 1e-3, 5e-4, 2.5e-4] {
         let m = model(&[&format!("sim.dt={dt}")]);
         let r = reference::run(&m, tol(1e-11)).outcome;
-        let o = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+        let o = lockstep::run(std::slice::from_ref(&m), Precision::F64)
             .unwrap()
             .remove(0);
         let mut worst = 0.0f64;
@@ -244,8 +244,8 @@ fn random_points(n: usize, seed: u64) -> Vec<Model> {
 fn f32_within_budget() {
     let mut models = vec![Model::default()];
     models.extend(random_points(95, 7));
-    let low = lockstep::run::<f32, 16>(&models).unwrap();
-    let high = lockstep::run::<f64, 8>(&models).unwrap();
+    let low = lockstep::run(&models, Precision::F32).unwrap();
+    let high = lockstep::run(&models, Precision::F64).unwrap();
     for (i, m) in models.iter().enumerate() {
         if let Err(v) = budget::check(m, &low[i], &high[i]) {
             panic!("run {i}: {v:#?}");
@@ -258,12 +258,12 @@ fn f32_within_budget() {
 #[test]
 fn lanes_are_independent() {
     let mut models = random_points(16, 3);
-    let alone = lockstep::run_traced::<f32, 1>(&models[11], |_, _| {});
-    let batch = lockstep::run::<f32, 16>(&models).unwrap();
+    let alone = lockstep::run_one(&models[11], Precision::F32, &mut |_, _| {});
+    let batch = lockstep::run(&models, Precision::F32).unwrap();
     assert_eq!(alone, batch[11]);
     models.truncate(13);
-    let alone = lockstep::run_traced::<f64, 1>(&models[12], |_, _| {});
-    assert_eq!(alone, lockstep::run::<f64, 8>(&models).unwrap()[12]);
+    let alone = lockstep::run_one(&models[12], Precision::F64, &mut |_, _| {});
+    assert_eq!(alone, lockstep::run(&models, Precision::F64).unwrap()[12]);
 }
 
 /// A pressure too low for μ_s·N to reach the reaction torque: `no_lock`, with
@@ -272,10 +272,10 @@ fn lanes_are_independent() {
 fn too_little_pressure_is_no_lock() {
     let m = model(&["clutch.pressure_max=2e5"]);
     let r = reference::run(&m, tol(1e-9)).outcome;
-    let a = lockstep::run::<f32, 16>(std::slice::from_ref(&m))
+    let a = lockstep::run(std::slice::from_ref(&m), Precision::F32)
         .unwrap()
         .remove(0);
-    let b = lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+    let b = lockstep::run(std::slice::from_ref(&m), Precision::F64)
         .unwrap()
         .remove(0);
     for o in [&r, &a, &b] {
@@ -291,10 +291,10 @@ fn too_little_pressure_is_no_lock() {
 fn blow_up_is_non_finite() {
     let m = model(&["sim.dt=0.1"]);
     for o in [
-        lockstep::run::<f32, 16>(std::slice::from_ref(&m))
+        lockstep::run(std::slice::from_ref(&m), Precision::F32)
             .unwrap()
             .remove(0),
-        lockstep::run::<f64, 8>(std::slice::from_ref(&m))
+        lockstep::run(std::slice::from_ref(&m), Precision::F64)
             .unwrap()
             .remove(0),
     ] {

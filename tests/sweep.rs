@@ -82,7 +82,8 @@ fn rows_equal_simulate_runs() {
             "kind = \"lhs\"\nsamples = 4\nseed = 5",
         ),
     );
-    let out = sweep(dir.path(), &spec, "lhs.csv", &[], None);
+    // The output directory is created if missing.
+    let out = sweep(dir.path(), &spec, "nested/dir/lhs.csv", &[], None);
     let text = std::fs::read_to_string(&out).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -282,6 +283,25 @@ fn killed_sweep_resumes_to_the_same_file() {
         serde_json::from_slice(&std::fs::read(dir.path().join("killed.csv.meta.json")).unwrap())
             .unwrap();
     assert!(meta["computed_runs"].as_u64().unwrap() < 192, "{meta}");
+
+    // Resuming a finished sweep changes nothing.
+    let o = run(
+        &[
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--resume",
+        ],
+        None,
+    );
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("(0 computed)"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), whole);
 }
 
 #[test]

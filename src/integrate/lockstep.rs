@@ -16,7 +16,9 @@ use rayon::prelude::*;
 use seq_macro::seq;
 
 use super::lanes::{Element, Mask, Pack};
-use crate::metrics::{Outcome, SignalSummary, StatusFlags, WindowSummary, grid_time, windows_of};
+use crate::metrics::{
+    Outcome, Precision, SignalSummary, StatusFlags, WindowSummary, grid_time, windows_of,
+};
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
 
@@ -241,16 +243,33 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
 }
 
 /// Runs every model to t_end in one batch.
-pub fn run<E: Element, const W: usize>(models: &[Model]) -> Result<Vec<Outcome>, GridMismatch> {
-    Ok(Lockstep::<E, W>::new(models)?.finish())
+///
+/// Not generic, so that callers outside this crate (tests, benches) link the
+/// instances compiled here instead of compiling the integrator again: f32 in
+/// groups of 16 lanes (one AVX-512 register), f64 in groups of 8.
+pub fn run(models: &[Model], precision: Precision) -> Result<Vec<Outcome>, GridMismatch> {
+    Ok(match precision {
+        Precision::F32 => Lockstep::<f32, 16>::new(models)?.finish(),
+        Precision::F64 => Lockstep::<f64, 8>::new(models)?.finish(),
+    })
 }
 
-/// Runs one model in lockstep (lane 0 of a group), calling `trace(k, signals)`
-/// at every sample: the `simulate --trace` path.
-pub fn run_traced<E: Element, const W: usize>(
+/// Runs one model alone (a one-lane group), calling `trace(k, signals)` at
+/// every sample: the `simulate` path. Lanes are independent, so this gives
+/// the bits the same run gets in any lane of any batch.
+pub fn run_one(
     model: &Model,
-    mut trace: impl FnMut(usize, [f64; sig::N]),
+    precision: Precision,
+    trace: &mut dyn FnMut(usize, &[f64; sig::N]),
 ) -> Outcome {
+    match precision {
+        Precision::F32 => run_traced::<f32>(model, trace),
+        Precision::F64 => run_traced::<f64>(model, trace),
+    }
+}
+
+fn run_traced<E: Element>(model: &Model, trace: &mut dyn FnMut(usize, &[f64; sig::N])) -> Outcome {
+    const W: usize = 1;
     let mut g = Group::<E, W>::new(|_| model);
     let p = &model.params;
     let grid = Grid {
@@ -261,10 +280,10 @@ pub fn run_traced<E: Element, const W: usize>(
     let mut sched = g.controls(0);
     for k in 0..grid.steps {
         let signals = g.step(&grid, k, &mut sched);
-        trace(k, signals.map(|s| s.0[0].to_f64()));
+        trace(k, &signals.map(|s| s.0[0].to_f64()));
     }
     let signals = g.final_sample(&grid);
-    trace(grid.steps, signals.map(|s| s.0[0].to_f64()));
+    trace(grid.steps, &signals.map(|s| s.0[0].to_f64()));
     g.outcome(0, grid.dt)
 }
 

@@ -26,13 +26,12 @@ pub enum Method {
 pub fn simulate(
     model: &Model,
     method: Method,
-    mut trace: impl FnMut(usize, &[f64; sig::N]),
+    trace: &mut dyn FnMut(usize, &[f64; sig::N]),
 ) -> Outcome {
     match method {
-        Method::Rk4(Precision::F32) => lockstep::run_traced::<f32, 1>(model, |k, s| trace(k, &s)),
-        Method::Rk4(Precision::F64) => lockstep::run_traced::<f64, 1>(model, |k, s| trace(k, &s)),
+        Method::Rk4(precision) => lockstep::run_one(model, precision, trace),
         Method::Reference(tol) => {
-            reference::run_sampled(model, tol, |s| trace(s.k, s.signals)).outcome
+            reference::run_sampled(model, tol, &mut |s| trace(s.k, s.signals)).outcome
         }
     }
 }

@@ -286,7 +286,7 @@ enum Switch {
 }
 
 /// Runs the reference integrator, feeding every grid sample to `sampler`.
-pub fn run_sampled(model: &Model, tol: Tolerance, mut sampler: impl FnMut(Sample)) -> Run {
+pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample)) -> Run {
     let p = &model.params;
     let d = &model.derived;
     let y0 = d.initial_state(p);
@@ -595,5 +595,5 @@ pub fn run_sampled(model: &Model, tol: Tolerance, mut sampler: impl FnMut(Sample
 
 /// Runs the reference integrator and reduces the run to its outcome.
 pub fn run(model: &Model, tol: Tolerance) -> Run {
-    run_sampled(model, tol, |_| {})
+    run_sampled(model, tol, &mut |_| {})
 }

@@ -148,6 +148,20 @@ pub fn run(
         elapsed_s: 0.0,
     };
 
+    let meta_path = sidecar(out, ".meta.json");
+    if opts.resume
+        && !partial.exists()
+        && let Some(meta) = finished(out, &meta_path, &journal)
+    {
+        // Already complete: resuming it is a no-op.
+        return Ok(Summary {
+            rows: runs.len(),
+            computed: 0,
+            wall_s: meta["wall_time_s"].as_f64().unwrap_or(0.0),
+            runs_per_s: 0.0,
+            meta,
+        });
+    }
     let mut done = 0;
     let mut file = if opts.resume && partial.exists() {
         let (f, rows, elapsed) = reopen(&partial, &journal_path, &journal, &runs)?;
@@ -213,7 +227,6 @@ pub fn run(
         "runs_per_s": runs_per_s,
         "steps_per_s": runs_per_s * p.steps() as f64,
     });
-    let meta_path = sidecar(out, ".meta.json");
     let mut mf = AtomicFile::create(&meta_path).map_err(io(&meta_path))?;
     serde_json::to_writer_pretty(mf.writer(), &meta).map_err(|e| io(&meta_path)(e.into()))?;
     mf.writer().write_all(b"\n").map_err(io(&meta_path))?;
@@ -239,6 +252,23 @@ fn design_name(plan: &SweepPlan) -> &'static str {
         Lhs { .. } => "lhs",
         Sobol { .. } => "sobol",
     }
+}
+
+/// The meta file of a finished `out` written by this very sweep, shard,
+/// backend and precision, with a header that matches.
+fn finished(out: &Path, meta_path: &Path, j: &Journal) -> Option<serde_json::Value> {
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(meta_path).ok()?).ok()?;
+    let header = std::fs::read_to_string(out)
+        .ok()?
+        .lines()
+        .next()?
+        .to_string();
+    let same = meta["spec"]["hash"] == j.hash.as_str()
+        && meta["shard"] == json!(j.shard.map(|s| s.to_string()))
+        && meta["backend"] == j.backend.as_str()
+        && meta["precision"] == j.precision.as_str()
+        && header == j.header;
+    same.then_some(meta)
 }
 
 fn write_journal(path: &Path, j: &Journal) -> Result<(), RunError> {
