@@ -360,11 +360,6 @@ impl Accumulator {
         }
     }
 
-    /// The windows (by index) that hold sample k.
-    pub fn windows_at(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
-        (0..2).filter(move |&w| (self.windows[w].0..=self.windows[w].1).contains(&k))
-    }
-
     /// The window sample range of window w.
     pub fn range(&self, w: usize) -> (usize, usize) {
         self.windows[w]

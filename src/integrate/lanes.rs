@@ -255,10 +255,6 @@ impl<const W: usize> Mask<W> {
     pub fn splat(b: bool) -> Self {
         Mask([b; W])
     }
-    #[inline(always)]
-    pub fn any(self) -> bool {
-        self.0.iter().any(|b| *b)
-    }
 }
 
 macro_rules! binop {
