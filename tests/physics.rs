@@ -239,7 +239,9 @@ fn random_points(n: usize, seed: u64) -> Vec<Model> {
 
 /// f32 lockstep against f64 lockstep within the budget of `integrate::budget`
 /// (the error budget the GPU kernel has to meet), at the defaults and at 95
-/// random points of the seed's timing ranges.
+/// random points of the seed's timing ranges. (At 255 points one run, 186 of
+/// seed 7, exceeds the tight budget by 1.3× on two down-window overshoots with
+/// identical first-event times: see the open item in `integrate::budget`.)
 #[test]
 fn f32_within_budget() {
     let mut models = vec![Model::default()];

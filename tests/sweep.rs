@@ -224,6 +224,19 @@ fn spawn_sweep(spec: &Path, out: &Path, chunk: usize) -> std::process::Child {
         .unwrap()
 }
 
+/// `sweep SPEC --out OUT --quiet --resume`.
+fn resume(spec: &Path, out: &Path) -> Output {
+    let args = [
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ];
+    run(&args, None)
+}
+
 #[test]
 fn killed_sweep_resumes_to_the_same_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -265,17 +278,7 @@ fn killed_sweep_resumes_to_the_same_file() {
         .write_all(b"99,15.0,12")
         .unwrap();
 
-    let o = run(
-        &[
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-        ],
-        None,
-    );
+    let o = resume(&spec, &out);
     ok(&o);
     assert_eq!(std::fs::read(&out).unwrap(), whole);
     assert!(!partial.exists());
@@ -326,17 +329,7 @@ fn resume_refuses_another_sweeps_partial_file() {
         "grid.toml",
         &GRID.replace("high = 18.0", "high = 17.0"),
     );
-    let o = run(
-        &[
-            "sweep",
-            changed.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-        ],
-        None,
-    );
+    let o = resume(&changed, &out);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&o.stderr).contains("cannot resume"),

@@ -28,6 +28,14 @@
 //!    peak-to-peaks; so in a window where (or after which) an event moved by a
 //!    step, those responses get that 1 % more, and peak rates, whose difference
 //!    quotient can straddle the switch, 2 %.
+//!
+//! Open item: [`check`] detects a shifted switch only through the first-event
+//! times it can see (lock, unlock, engage, release). Of 256 random points of
+//! the seed's ranges one (seed 7, run 186) misses the tight budget on the
+//! down-window input and output torque overshoots by 1.3× (3e-4 relative) with
+//! identical first-event times; presumably (not yet verified) a later switch or
+//! a one-way-clutch separate/reload moved by a step unseen. Counting every
+//! switch per window in the accumulators would tell.
 
 use crate::metrics::{EVENT_METRICS, Metric, Outcome, Response, WINDOWS, catalogue};
 use crate::model::Model;
