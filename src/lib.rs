@@ -10,4 +10,6 @@ pub mod integrate;
 pub mod metrics;
 pub mod model;
 pub mod report;
+pub mod rsm;
+pub mod suggest;
 pub mod sweep;

@@ -134,12 +134,7 @@ impl Response {
 pub fn response_index(name: &str) -> Result<usize, ParamError> {
     let names = response_names();
     names.iter().position(|n| n == name).ok_or_else(|| {
-        let suggestion = names
-            .iter()
-            .map(|n| (strsim::jaro_winkler(name, n), n))
-            .filter(|(s, _)| *s > 0.7)
-            .max_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, n)| n.clone());
+        let suggestion = crate::suggest::nearest(name, names.iter().map(String::as_str));
         ParamError::UnknownKey {
             key: name.to_string(),
             suggestion,

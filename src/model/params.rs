@@ -189,11 +189,7 @@ pub fn all_keys() -> impl Iterator<Item = &'static str> {
 
 /// The known key nearest to `key` (Jaro–Winkler on the dotted name), if any is close.
 pub fn nearest_key(key: &str) -> Option<String> {
-    all_keys()
-        .map(|k| (strsim::jaro_winkler(key, k), k))
-        .filter(|(s, _)| *s > 0.7)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, k)| k.to_string())
+    crate::suggest::nearest(key, all_keys())
 }
 
 fn unknown(key: &str) -> ParamError {

@@ -1,0 +1,67 @@
+//! Response surfaces: polynomial terms and coding, the faer least-squares fit,
+//! the ANOVA, and model selection, behind one entry point, [`analyse`].
+
+pub mod anova;
+pub mod data;
+pub mod fit;
+pub mod select;
+pub mod terms;
+
+use anova::{Anova, PureError};
+use data::Data;
+use fit::{Fit, FitError};
+use select::Sequential;
+use terms::{Order, Term};
+
+/// Which model to fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ModelChoice {
+    Order(Order),
+    /// The order the sequential sums of squares pick.
+    Auto,
+}
+
+/// A fitted, analysed surface and how its model was chosen.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// The order fitted before any reduction.
+    pub order: Order,
+    /// The sequential table, when `auto` chose the order.
+    pub sequential: Option<Vec<Sequential>>,
+    /// Terms dropped by backward elimination, in order of removal.
+    pub removed: Vec<String>,
+    pub fit: Fit,
+    pub anova: Anova,
+}
+
+impl Analysis {
+    /// "quadratic", or "quadratic reduced (backward, α = 0.1)".
+    pub fn model_name(&self, reduce: Option<f64>) -> String {
+        match reduce {
+            Some(a) => format!("{} reduced (backward, alpha = {a})", self.order.name()),
+            None => self.order.name().to_string(),
+        }
+    }
+}
+
+/// Chooses, fits and analyses a surface; with `reduce`, eliminates terms
+/// hierarchically at that level first.
+pub fn analyse(data: &Data, choice: ModelChoice, reduce: Option<f64>) -> Result<Analysis, FitError> {
+    let (order, sequential) = match choice {
+        ModelChoice::Order(o) => (o, None),
+        ModelChoice::Auto => {
+            let table = select::sequential(data)?;
+            (select::auto_order(&table), Some(table))
+        }
+    };
+    let pure = PureError::of(data);
+    let full: Vec<Term> = order.terms(data.factors.len());
+    let (terms, removed) = match reduce {
+        Some(alpha) => select::backward(data, full, alpha, pure)?,
+        None => (full, Vec::new()),
+    };
+    let fit = Fit::new(data, &terms)?;
+    let anova = Anova::new(&fit, data, pure);
+    let removed = removed.iter().map(|t| t.name(&data.factors)).collect();
+    Ok(Analysis { order, sequential, removed, fit, anova })
+}
