@@ -10,8 +10,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use shiftsweep::backend::{Backend, CpuLockstep};
 use shiftsweep::integrate::{self, Method, Precision, reference};
+use shiftsweep::metrics::{catalogue, response_index};
 use shiftsweep::model::{Bound, Model, Params, SCALAR_KEYS, WINDOW_KEYS};
-use shiftsweep::report::{self, TraceWriter};
+use shiftsweep::report::{self, AtomicFile, TraceWriter};
+use shiftsweep::rsm::{self, ModelChoice, data::Data, terms::Order};
 use shiftsweep::sweep::SweepPlan;
 use shiftsweep::sweep::merge::{self, MergeError};
 use shiftsweep::sweep::run::{self as sweep_run, RunError, Shard};
@@ -35,6 +37,8 @@ enum Command {
     Sweep(SweepArgs),
     /// Rejoins the parts of a sharded sweep into the unsharded file.
     Merge(MergeArgs),
+    /// Fits a response surface to a results CSV and prints its ANOVA.
+    Fit(FitArgs),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
 }
@@ -70,6 +74,43 @@ struct SweepArgs {
     /// Runs per checkpointed chunk (default: about a second of work).
     #[arg(long, value_name = "N")]
     chunk: Option<usize>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModelArg {
+    Linear,
+    #[value(name = "2fi")]
+    TwoFi,
+    Quadratic,
+    Cubic,
+    /// The highest order the sequential sums of squares find significant (0.05).
+    Auto,
+}
+
+#[derive(clap::Args)]
+struct FitArgs {
+    /// A results CSV (`run,<factors>,status,<responses>`).
+    data: PathBuf,
+    /// The factor columns, comma-separated.
+    #[arg(long, value_delimiter = ',', required = true)]
+    factors: Vec<String>,
+    /// The response column.
+    #[arg(long)]
+    response: String,
+    #[arg(long, value_enum, default_value = "quadratic")]
+    model: ModelArg,
+    /// Hierarchical backward elimination at this significance level.
+    #[arg(long, value_name = "ALPHA")]
+    reduce: Option<f64>,
+    /// Keeps rows whose status is not ok.
+    #[arg(long)]
+    include_failed: bool,
+    /// Prints every number as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Writes the coefficients as CSV (term, coef_actual, coef_coded, se, t, p).
+    #[arg(long, value_name = "FILE.csv")]
+    surface: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -298,6 +339,68 @@ fn merge_parts(args: &MergeArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+fn fit(args: &FitArgs) -> Result<(), Failure> {
+    if let Some(a) = args.reduce
+        && !(a > 0.0 && a < 1.0)
+    {
+        return Err(bad(anyhow::anyhow!("--reduce {a} must lie in (0, 1)")));
+    }
+    let data = Data::from_csv(
+        &args.data,
+        &args.factors,
+        &args.response,
+        args.include_failed,
+    )
+    .map_err(bad)?;
+    let choice = match args.model {
+        ModelArg::Linear => ModelChoice::Order(Order::Linear),
+        ModelArg::TwoFi => ModelChoice::Order(Order::TwoFi),
+        ModelArg::Quadratic => ModelChoice::Order(Order::Quadratic),
+        ModelArg::Cubic => ModelChoice::Order(Order::Cubic),
+        ModelArg::Auto => ModelChoice::Auto,
+    };
+    let analysis = rsm::analyse(&data, choice, args.reduce)
+        .with_context(|| format!("{}: {}", args.data.display(), args.response))
+        .map_err(bad)?;
+    if data.failed > 0 && !args.include_failed {
+        eprintln!(
+            "{}: {} rows with a status other than ok left out (--include-failed keeps them)",
+            args.data.display(),
+            data.failed
+        );
+    }
+    if data.missing > 0 {
+        eprintln!(
+            "{}: {} rows without a value of {} left out",
+            args.data.display(),
+            data.missing,
+            args.response
+        );
+    }
+    let subject = report::fit::Subject {
+        response: &args.response,
+        unit: response_index(&args.response)
+            .ok()
+            .map(|i| catalogue()[i].unit()),
+        model: analysis.model_name(args.reduce),
+        data: &data,
+    };
+    if let Some(path) = &args.surface {
+        make_out_dir(path)?;
+        AtomicFile::write(path, report::fit::surface_csv(&analysis).as_bytes())
+            .with_context(|| format!("{}: cannot write the surface", path.display()))?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::fit::json(&analysis, &subject))?
+        );
+    } else {
+        print!("{}", report::fit::table(&analysis, &subject));
+    }
+    Ok(())
+}
+
 fn keys() {
     let p = Params::default();
     let w = SCALAR_KEYS.iter().map(|k| k.0.len()).max().unwrap_or(0);
@@ -325,6 +428,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate(args),
         Command::Sweep(args) => sweep(args),
         Command::Merge(args) => merge_parts(args),
+        Command::Fit(args) => fit(args),
         Command::Keys => {
             keys();
             Ok(())

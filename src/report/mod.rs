@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+pub mod fit;
 pub mod results;
 
 use serde_json::{Map, Value, json};
@@ -71,6 +72,13 @@ impl AtomicFile {
             dest: dest.to_path_buf(),
             writer: Some(writer),
         })
+    }
+
+    /// Writes a whole file atomically.
+    pub fn write(dest: &Path, bytes: &[u8]) -> std::io::Result<()> {
+        let mut f = AtomicFile::create(dest)?;
+        f.writer().write_all(bytes)?;
+        f.commit()
     }
 
     pub fn writer(&mut self) -> &mut BufWriter<File> {

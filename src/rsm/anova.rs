@@ -6,8 +6,7 @@
 //! exist for the data (no residual degrees of freedom, an exact fit, no
 //! replicates) is `None` with the reason, never a NaN.
 
-use std::collections::HashMap;
-
+use rayon::slice::ParallelSliceMut;
 use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
 
 use super::data::Data;
@@ -59,21 +58,44 @@ pub struct PureError {
 }
 
 impl PureError {
+    /// Groups the rows by sorting them on a 64-bit hash of their factor
+    /// values, comparing the values themselves only where hashes tie, so equal
+    /// rows end up adjacent at the cost of one parallel sort of integers.
     pub fn of(data: &Data) -> PureError {
-        let mut groups: HashMap<Vec<u64>, Vec<usize>> = HashMap::new();
-        for i in 0..data.rows() {
-            let key = data.row(i).iter().map(|v| v.to_bits()).collect();
-            groups.entry(key).or_default().push(i);
-        }
+        let key = |i: usize| data.row(i).iter().map(|v| v.to_bits());
+        let mut order: Vec<(u64, usize)> = (0..data.rows())
+            .map(|i| (row_hash(data.row(i)), i))
+            .collect();
+        order.par_sort_unstable_by(|a, b| {
+            a.0.cmp(&b.0)
+                .then_with(|| key(a.1).cmp(key(b.1)))
+                .then(a.1.cmp(&b.1))
+        });
         let (mut ss, mut df, mut rows) = (0.0, 0, 0);
-        for members in groups.values().filter(|g| g.len() > 1) {
-            let mean = members.iter().map(|&i| data.y[i]).sum::<f64>() / members.len() as f64;
-            ss += members.iter().map(|&i| (data.y[i] - mean).powi(2)).sum::<f64>();
-            df += members.len() - 1;
-            rows += members.len();
+        for group in order
+            .chunk_by(|a, b| a.0 == b.0 && key(a.1).eq(key(b.1)))
+            .filter(|g| g.len() > 1)
+        {
+            let mean = group.iter().map(|&(_, i)| data.y[i]).sum::<f64>() / group.len() as f64;
+            ss += group
+                .iter()
+                .map(|&(_, i)| (data.y[i] - mean).powi(2))
+                .sum::<f64>();
+            df += group.len() - 1;
+            rows += group.len();
         }
         PureError { ss, df, rows }
     }
+}
+
+/// A 64-bit mix of a row's bits (splitmix64's finaliser per value).
+fn row_hash(row: &[f64]) -> u64 {
+    row.iter().fold(0x9e37_79b9_7f4a_7c15u64, |h, v| {
+        let mut z = (h ^ v.to_bits()).wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    })
 }
 
 #[derive(Clone, Debug)]
@@ -101,7 +123,9 @@ pub struct Anova {
 
 /// Upper tail of F(df1, df2) at `f`.
 fn f_sf(f: f64, df1: usize, df2: usize) -> f64 {
-    FisherSnedecor::new(df1 as f64, df2 as f64).expect("positive degrees of freedom").sf(f)
+    FisherSnedecor::new(df1 as f64, df2 as f64)
+        .expect("positive degrees of freedom")
+        .sf(f)
 }
 
 impl Anova {
@@ -116,7 +140,13 @@ impl Anova {
         let test = |ss: f64, df: usize| -> Source {
             let ms = ss / df as f64;
             let f = mse.map(|mse| ms / mse);
-            Source { ss, df, ms, f, p: f.map(|f| f_sf(f, df, df_resid)) }
+            Source {
+                ss,
+                df,
+                ms,
+                f,
+                p: f.map(|f| f_sf(f, df, df_resid)),
+            }
         };
 
         let ss_model = (fit.sst - fit.sse).max(0.0);
@@ -124,14 +154,25 @@ impl Anova {
         let residual = Source {
             ss: fit.sse,
             df: df_resid,
-            ms: if df_resid > 0 { fit.sse / df_resid as f64 } else { 0.0 },
+            ms: if df_resid > 0 {
+                fit.sse / df_resid as f64
+            } else {
+                0.0
+            },
             f: None,
             p: None,
         };
-        let cor_total = Source { ss: fit.sst, df: n - 1, ms: fit.sst / (n - 1).max(1) as f64, f: None, p: None };
+        let cor_total = Source {
+            ss: fit.sst,
+            df: n - 1,
+            ms: fit.sst / (n - 1).max(1) as f64,
+            f: None,
+            p: None,
+        };
 
         let actual = actual_coefficients(&fit.terms, &fit.coef, &data.coding);
-        let t_dist = (df_resid > 0).then(|| StudentsT::new(0.0, 1.0, df_resid as f64).expect("df > 0"));
+        let t_dist =
+            (df_resid > 0).then(|| StudentsT::new(0.0, 1.0, df_resid as f64).expect("df > 0"));
         let t975 = t_dist.as_ref().map(|t| t.inverse_cdf(0.975));
         let terms = (0..p)
             .map(|j| {
@@ -147,7 +188,8 @@ impl Anova {
                     p: t.zip(t_dist.as_ref()).map(|(t, d)| 2.0 * d.sf(t.abs())),
                     ci95: se.zip(t975).map(|(se, q)| (b - q * se, b + q * se)),
                     vif: fit.vif[j],
-                    anova: (!fit.terms[j].is_intercept()).then(|| test(b * b / fit.xtx_inv_diag[j], 1)),
+                    anova: (!fit.terms[j].is_intercept())
+                        .then(|| test(b * b / fit.xtx_inv_diag[j], 1)),
                 }
             })
             .collect();
@@ -166,23 +208,31 @@ impl Anova {
             exact,
             std_dev,
             mean: fit.mean,
-            cv_percent: std_dev.filter(|_| fit.mean != 0.0).map(|s| 100.0 * s / fit.mean.abs()),
+            cv_percent: std_dev
+                .filter(|_| fit.mean != 0.0)
+                .map(|s| 100.0 * s / fit.mean.abs()),
             press: fit.press,
             r2,
-            adj_r2: (df_resid > 0).then(|| 1.0 - (fit.sse / df_resid as f64) / (fit.sst / (n - 1) as f64)),
+            adj_r2: (df_resid > 0)
+                .then(|| 1.0 - (fit.sse / df_resid as f64) / (fit.sst / (n - 1) as f64)),
             pred_r2: fit.press.map(|press| 1.0 - press / fit.sst),
             // Adequate precision: the range of the predictions over their
             // average standard error, √(p·σ²/n) (the mean of the prediction
             // variances xᵢᵀ(XᵀX)⁻¹xᵢ·σ² over the design points is p·σ²/n).
-            adeq_precision: mse
-                .filter(|&m| m > 0.0)
-                .map(|mse| (fit.fitted_range.1 - fit.fitted_range.0) / (p as f64 * mse / n as f64).sqrt()),
+            adeq_precision: mse.filter(|&m| m > 0.0).map(|mse| {
+                (fit.fitted_range.1 - fit.fitted_range.0) / (p as f64 * mse / n as f64).sqrt()
+            }),
         }
     }
 }
 
 /// Lack of fit = residual − pure error, tested against pure error.
-fn lack_of_fit(fit: &Fit, pure: PureError, df_resid: usize, exact: bool) -> Result<LackOfFit, &'static str> {
+fn lack_of_fit(
+    fit: &Fit,
+    pure: PureError,
+    df_resid: usize,
+    exact: bool,
+) -> Result<LackOfFit, &'static str> {
     if pure.df == 0 {
         return Err("no replicated points");
     }
@@ -194,13 +244,28 @@ fn lack_of_fit(fit: &Fit, pure: PureError, df_resid: usize, exact: bool) -> Resu
     if pure.ss <= pure.rows as f64 * (64.0 * f64::EPSILON * fit.y_scale).powi(2) {
         return Err("pure error is zero (the replicates agree exactly)");
     }
-    let df_lof = df_resid.checked_sub(pure.df).filter(|&d| d > 0).ok_or("no degrees of freedom for lack of fit")?;
+    let df_lof = df_resid
+        .checked_sub(pure.df)
+        .filter(|&d| d > 0)
+        .ok_or("no degrees of freedom for lack of fit")?;
     let ss_lof = (fit.sse - pure.ss).max(0.0);
     let ms_pe = pure.ss / pure.df as f64;
     let ms_lof = ss_lof / df_lof as f64;
     let f = ms_lof / ms_pe;
     Ok(LackOfFit {
-        lack_of_fit: Source { ss: ss_lof, df: df_lof, ms: ms_lof, f: Some(f), p: Some(f_sf(f, df_lof, pure.df)) },
-        pure_error: Source { ss: pure.ss, df: pure.df, ms: ms_pe, f: None, p: None },
+        lack_of_fit: Source {
+            ss: ss_lof,
+            df: df_lof,
+            ms: ms_lof,
+            f: Some(f),
+            p: Some(f_sf(f, df_lof, pure.df)),
+        },
+        pure_error: Source {
+            ss: pure.ss,
+            df: pure.df,
+            ms: ms_pe,
+            f: None,
+            p: None,
+        },
     })
 }

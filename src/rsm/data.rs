@@ -30,13 +30,32 @@ pub enum DataError {
     #[error("{file}: {source}")]
     Read { file: PathBuf, source: csv::Error },
     #[error("{file}: no column `{name}`{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
-    NoColumn { file: PathBuf, name: String, suggestion: Option<String> },
+    NoColumn {
+        file: PathBuf,
+        name: String,
+        suggestion: Option<String>,
+    },
     #[error("{file}: line {line}, column `{column}`: `{value}` is not a number")]
-    NotANumber { file: PathBuf, line: u64, column: String, value: String },
-    #[error("{file}: factor `{factor}` takes the single value {value} in the rows used: it cannot be coded or fitted")]
-    ConstantFactor { file: PathBuf, factor: String, value: f64 },
+    NotANumber {
+        file: PathBuf,
+        line: u64,
+        column: String,
+        value: String,
+    },
+    #[error(
+        "{file}: factor `{factor}` takes the single value {value} in the rows used: it cannot be coded or fitted"
+    )]
+    ConstantFactor {
+        file: PathBuf,
+        factor: String,
+        value: f64,
+    },
     #[error("{file}: `{name}`: {message}")]
-    Meta { file: PathBuf, name: String, message: String },
+    Meta {
+        file: PathBuf,
+        name: String,
+        message: String,
+    },
     #[error("no factors given")]
     NoFactors,
 }
@@ -45,7 +64,15 @@ impl Data {
     /// Data already in memory, coded by `coding`.
     pub fn new(factors: Vec<String>, coding: Vec<Coding>, x: Vec<f64>, y: Vec<f64>) -> Data {
         assert_eq!(x.len(), y.len() * factors.len());
-        Data { factors, coding, x, y, failed: 0, missing: 0, coding_source: "given" }
+        Data {
+            factors,
+            coding,
+            x,
+            y,
+            failed: 0,
+            missing: 0,
+            coding_source: "given",
+        }
     }
 
     pub fn rows(&self) -> usize {
@@ -70,17 +97,26 @@ impl Data {
             return Err(DataError::NoFactors);
         }
         let file = path.to_path_buf();
-        let read = |source| DataError::Read { file: file.clone(), source };
+        let read = |source| DataError::Read {
+            file: file.clone(),
+            source,
+        };
         let mut reader = csv::Reader::from_path(path).map_err(read)?;
         let headers = reader.headers().map_err(read)?.clone();
         let column = |name: &str| {
-            headers.iter().position(|h| h == name).ok_or_else(|| DataError::NoColumn {
-                file: file.clone(),
-                name: name.to_string(),
-                suggestion: crate::suggest::nearest(name, headers.iter()),
-            })
+            headers
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| DataError::NoColumn {
+                    file: file.clone(),
+                    name: name.to_string(),
+                    suggestion: crate::suggest::nearest(name, headers.iter()),
+                })
         };
-        let factor_cols: Vec<usize> = factors.iter().map(|f| column(f)).collect::<Result<_, _>>()?;
+        let factor_cols: Vec<usize> = factors
+            .iter()
+            .map(|f| column(f))
+            .collect::<Result<_, _>>()?;
         let response_col = column(response)?;
         let status_col = headers.iter().position(|h| h == "status");
 
@@ -90,14 +126,16 @@ impl Data {
             let line = record.position().map_or(0, |p| p.line());
             let number = |col: usize| -> Result<f64, DataError> {
                 let cell = record.get(col).unwrap_or("");
-                cell.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                    DataError::NotANumber {
+                cell.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| DataError::NotANumber {
                         file: file.clone(),
                         line,
                         column: headers[col].to_string(),
                         value: cell.to_string(),
-                    }
-                })
+                    })
             };
             let ok = status_col.is_none_or(|c| record.get(c) == Some("ok"));
             if !ok {
@@ -122,10 +160,22 @@ impl Data {
         };
         for (j, c) in coding.iter().enumerate() {
             if c.high <= c.low {
-                return Err(DataError::ConstantFactor { file, factor: factors[j].clone(), value: c.low });
+                return Err(DataError::ConstantFactor {
+                    file,
+                    factor: factors[j].clone(),
+                    value: c.low,
+                });
             }
         }
-        Ok(Data { factors: factors.to_vec(), coding, x, y, failed, missing, coding_source })
+        Ok(Data {
+            factors: factors.to_vec(),
+            coding,
+            x,
+            y,
+            failed,
+            missing,
+            coding_source,
+        })
     }
 }
 
@@ -149,11 +199,17 @@ fn read_meta_coding(csv: &Path, factors: &[String]) -> Result<Option<Vec<Coding>
     let Ok(text) = std::fs::read_to_string(&meta) else {
         return Ok(None);
     };
-    let bad = |message: String| DataError::Meta { file: meta.clone(), name: "factors".into(), message };
+    let bad = |message: String| DataError::Meta {
+        file: meta.clone(),
+        name: "factors".into(),
+        message,
+    };
     let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
     let mut bounds = HashMap::new();
     for f in value["factors"].as_array().into_iter().flatten() {
-        let (Some(name), Some(low), Some(high)) = (f["name"].as_str(), f["low"].as_f64(), f["high"].as_f64()) else {
+        let (Some(name), Some(low), Some(high)) =
+            (f["name"].as_str(), f["low"].as_f64(), f["high"].as_f64())
+        else {
             return Err(bad(format!("entry {f} lacks name, low or high")));
         };
         bounds.insert(name.to_string(), Coding { low, high });

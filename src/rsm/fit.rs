@@ -81,7 +81,10 @@ impl Fit {
         }
         let coded = coded_rows(data);
         let d = data.factors.len();
-        let chunks: Vec<(usize, usize)> = (0..n).step_by(CHUNK).map(|s| (s, (s + CHUNK).min(n))).collect();
+        let chunks: Vec<(usize, usize)> = (0..n)
+            .step_by(CHUNK)
+            .map(|s| (s, (s + CHUNK).min(n)))
+            .collect();
 
         // Pass 1: R of [X | y] by TSQR, and the column norms ‖xⱼ‖.
         let leaves: Vec<(Mat<f64>, Vec<f64>)> = chunks
@@ -93,7 +96,10 @@ impl Fit {
             })
             .collect();
         let (r, norms2) = tree_reduce(leaves, |(ra, na), (rb, nb)| {
-            (r_factor(stack(ra.as_ref(), rb.as_ref())), na.iter().zip(&nb).map(|(a, b)| a + b).collect())
+            (
+                r_factor(stack(ra.as_ref(), rb.as_ref())),
+                na.iter().zip(&nb).map(|(a, b)| a + b).collect(),
+            )
         });
 
         let aliased: Vec<String> = (0..p)
@@ -108,13 +114,23 @@ impl Fit {
         let r_p = r.as_ref().get(..p, ..p);
         let mut rinv = Mat::<f64>::zeros(p, p);
         faer::linalg::triangular_inverse::invert_upper_triangular(rinv.as_mut(), r_p, Par::Seq);
-        let coef: Vec<f64> = (0..p).map(|i| (i..p).map(|k| rinv[(i, k)] * r[(k, p)]).sum()).collect();
+        let coef: Vec<f64> = (0..p)
+            .map(|i| (i..p).map(|k| rinv[(i, k)] * r[(k, p)]).sum())
+            .collect();
         let xtx_inv_diag: Vec<f64> = (0..p).map(|i| rinv.row(i).squared_norm_l2()).collect();
 
         // Pass 2: residuals, leverages, fitted range, column moments for VIF.
         let parts: Vec<Pass2> = chunks
             .par_iter()
-            .map(|&(s, e)| pass2(&coded[s * d..e * d], &data.y[s..e], terms, &coef, rinv.as_ref()))
+            .map(|&(s, e)| {
+                pass2(
+                    &coded[s * d..e * d],
+                    &data.y[s..e],
+                    terms,
+                    &coef,
+                    rinv.as_ref(),
+                )
+            })
             .collect();
         let mut total = Pass2::empty(p);
         for part in parts {
@@ -143,7 +159,11 @@ impl Fit {
 
     /// The fitted value at coded factor values.
     pub fn predict_coded(&self, xc: &[f64]) -> f64 {
-        self.terms.iter().zip(&self.coef).map(|(t, b)| b * t.eval(xc)).sum()
+        self.terms
+            .iter()
+            .zip(&self.coef)
+            .map(|(t, b)| b * t.eval(xc))
+            .sum()
     }
 
     /// Whether the residuals are rounding only: the polynomial is exact.
@@ -155,16 +175,46 @@ impl Fit {
 /// The rows in coded units, row-major.
 fn coded_rows(data: &Data) -> Vec<f64> {
     let d = data.factors.len();
-    data.x.iter().enumerate().map(|(k, &v)| data.coding[k % d].code(v)).collect()
+    data.x
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| data.coding[k % d].code(v))
+        .collect()
 }
 
-/// [X | y] of a chunk: one column per term, then the response.
+/// [X | y] of a chunk: one column per term, then the response. Each column
+/// is a product of factor powers, built column by column from a table of
+/// xᵢᵏ so the loops vectorise.
 fn model_matrix(coded: &[f64], y: &[f64], terms: &[Term]) -> Mat<f64> {
-    let d = coded.len() / y.len().max(1);
-    Mat::from_fn(y.len(), terms.len() + 1, |i, j| match terms.get(j) {
-        Some(t) => t.eval(&coded[i * d..(i + 1) * d]),
-        None => y[i],
-    })
+    let (n, d) = (y.len(), terms[0].powers.len());
+    let max_pow = terms
+        .iter()
+        .flat_map(|t| t.powers.iter().copied())
+        .max()
+        .unwrap_or(0) as usize;
+    // powers[f][k - 1][i] = x_{i,f}^k for k ≥ 1.
+    let mut powers: Vec<Vec<Vec<f64>>> = Vec::with_capacity(d);
+    for f in 0..d {
+        let base: Vec<f64> = (0..n).map(|i| coded[i * d + f]).collect();
+        let mut table = vec![base.clone()];
+        for k in 1..max_pow {
+            let next = table[k - 1].iter().zip(&base).map(|(a, b)| a * b).collect();
+            table.push(next);
+        }
+        powers.push(table);
+    }
+    let mut a = Mat::<f64>::zeros(n, terms.len() + 1);
+    for (j, t) in terms.iter().enumerate() {
+        let col = a.col_as_slice_mut(j);
+        col.fill(1.0);
+        for (f, &p) in t.powers.iter().enumerate().filter(|(_, p)| **p > 0) {
+            col.iter_mut()
+                .zip(&powers[f][p as usize - 1])
+                .for_each(|(c, v)| *c *= v);
+        }
+    }
+    a.col_as_slice_mut(terms.len()).copy_from_slice(y);
+    a
 }
 
 /// The square upper-triangular R of a Householder QR (rows beyond the rank of
@@ -174,14 +224,28 @@ fn r_factor(mut a: Mat<f64>) -> Mat<f64> {
     let size = m.min(n);
     let block = qr::recommended_block_size::<f64>(m, n);
     let mut coeff = Mat::<f64>::zeros(block, size);
-    let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(m, n, block, Par::Seq, Default::default()));
-    qr::qr_in_place(a.as_mut(), coeff.as_mut(), Par::Seq, MemStack::new(&mut mem), Default::default());
+    let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
+        m,
+        n,
+        block,
+        Par::Seq,
+        Default::default(),
+    ));
+    qr::qr_in_place(
+        a.as_mut(),
+        coeff.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
     Mat::from_fn(n, n, |i, j| if i <= j && i < m { a[(i, j)] } else { 0.0 })
 }
 
 fn stack(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     let m = a.nrows();
-    Mat::from_fn(m + b.nrows(), a.ncols(), |i, j| if i < m { a[(i, j)] } else { b[(i - m, j)] })
+    Mat::from_fn(m + b.nrows(), a.ncols(), |i, j| {
+        if i < m { a[(i, j)] } else { b[(i - m, j)] }
+    })
 }
 
 /// Reduces pairwise, level by level: the tree depends only on the count.
@@ -240,29 +304,36 @@ impl Pass2 {
 }
 
 fn pass2(coded: &[f64], y: &[f64], terms: &[Term], coef: &[f64], rinv: MatRef<'_, f64>) -> Pass2 {
-    let p = terms.len();
+    let (n, p) = (y.len(), terms.len());
     let a = model_matrix(coded, y, terms);
     let x = a.as_ref().get(.., ..p);
-    let mut w = Mat::<f64>::zeros(y.len(), p);
+    let mut w = Mat::<f64>::zeros(n, p);
     faer::linalg::matmul::matmul(w.as_mut(), Accum::Replace, x, rinv, 1.0, Par::Seq);
     let mut out = Pass2::empty(p);
-    for i in 0..y.len() {
-        let fitted: f64 = (0..p).map(|j| x[(i, j)] * coef[j]).sum();
-        let e = y[i] - fitted;
-        // hᵢᵢ = ‖xᵢᵀR⁻¹‖²; a row with hᵢᵢ = 1 is fitted exactly by any fit.
-        let h = w.row(i).squared_norm_l2();
+    let (mut fitted, mut h) = (vec![0.0; n], vec![0.0; n]);
+    for j in 0..p {
+        let (xj, wj) = (a.col_as_slice(j), w.col_as_slice(j));
+        for i in 0..n {
+            fitted[i] += xj[i] * coef[j];
+            // hᵢᵢ = ‖xᵢᵀR⁻¹‖².
+            h[i] += wj[i] * wj[i];
+        }
+        out.col_sum[j] = xj.iter().sum();
+        out.col_sum2[j] = xj.iter().map(|v| v * v).sum();
+    }
+    for i in 0..n {
+        let e = y[i] - fitted[i];
         out.sse += e * e;
-        if h >= 1.0 - 1e-10 {
+        // A row with hᵢᵢ = 1 is fitted exactly by every fit that contains it:
+        // its leave-one-out prediction does not exist (1 − hᵢᵢ below 1e-10
+        // would amplify rounding in eᵢ by 10¹⁰).
+        if h[i] >= 1.0 - 1e-10 {
             out.saturated = true;
         } else {
-            out.press += (e / (1.0 - h)).powi(2);
+            out.press += (e / (1.0 - h[i])).powi(2);
         }
-        out.fitted_min = out.fitted_min.min(fitted);
-        out.fitted_max = out.fitted_max.max(fitted);
-        for j in 0..p {
-            out.col_sum[j] += x[(i, j)];
-            out.col_sum2[j] += x[(i, j)] * x[(i, j)];
-        }
+        out.fitted_min = out.fitted_min.min(fitted[i]);
+        out.fitted_max = out.fitted_max.max(fitted[i]);
     }
     out
 }

@@ -46,7 +46,11 @@ impl Analysis {
 
 /// Chooses, fits and analyses a surface; with `reduce`, eliminates terms
 /// hierarchically at that level first.
-pub fn analyse(data: &Data, choice: ModelChoice, reduce: Option<f64>) -> Result<Analysis, FitError> {
+pub fn analyse(
+    data: &Data,
+    choice: ModelChoice,
+    reduce: Option<f64>,
+) -> Result<Analysis, FitError> {
     let (order, sequential) = match choice {
         ModelChoice::Order(o) => (o, None),
         ModelChoice::Auto => {
@@ -63,5 +67,11 @@ pub fn analyse(data: &Data, choice: ModelChoice, reduce: Option<f64>) -> Result<
     let fit = Fit::new(data, &terms)?;
     let anova = Anova::new(&fit, data, pure);
     let removed = removed.iter().map(|t| t.name(&data.factors)).collect();
-    Ok(Analysis { order, sequential, removed, fit, anova })
+    Ok(Analysis {
+        order,
+        sequential,
+        removed,
+        fit,
+        anova,
+    })
 }

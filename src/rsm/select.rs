@@ -41,7 +41,9 @@ impl Sequential {
 
 fn capitalise(s: &str) -> String {
     let mut c = s.chars();
-    c.next().map(|f| f.to_uppercase().chain(c).collect()).unwrap_or_default()
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
 }
 
 /// The sequential table over linear, 2FI, quadratic and cubic. Each row's F
@@ -55,7 +57,11 @@ pub fn sequential(data: &Data) -> Result<Vec<Sequential>, FitError> {
         let fit = match Fit::new(data, &terms) {
             Ok(f) => f,
             Err(FitError::Aliased { .. } | FitError::TooFewRows { .. }) => {
-                rows.push(Sequential { order, test: None, exact: false });
+                rows.push(Sequential {
+                    order,
+                    test: None,
+                    exact: false,
+                });
                 break;
             }
             Err(e) => return Err(e),
@@ -67,8 +73,16 @@ pub fn sequential(data: &Data) -> Result<Vec<Sequential>, FitError> {
         let mse = (df_resid > 0 && !fit.is_exact()).then(|| fit.sse / df_resid as f64);
         let ms = ss / df as f64;
         let f = mse.map(|m| ms / m);
-        let p = f.map(|f| FisherSnedecor::new(df as f64, df_resid as f64).expect("df > 0").sf(f));
-        rows.push(Sequential { order, test: Some(Source { ss, df, ms, f, p }), exact: fit.is_exact() });
+        let p = f.map(|f| {
+            FisherSnedecor::new(df as f64, df_resid as f64)
+                .expect("df > 0")
+                .sf(f)
+        });
+        rows.push(Sequential {
+            order,
+            test: Some(Source { ss, df, ms, f, p }),
+            exact: fit.is_exact(),
+        });
         prev = Some((fit.sse, terms.len()));
     }
     Ok(rows)
@@ -80,7 +94,11 @@ pub fn sequential(data: &Data) -> Result<Vec<Sequential>, FitError> {
 pub fn auto_order(table: &[Sequential]) -> Order {
     table
         .iter()
-        .filter(|row| row.test.as_ref().is_some_and(|t| t.p.map_or(row.exact, |p| p < AUTO_ALPHA)))
+        .filter(|row| {
+            row.test
+                .as_ref()
+                .is_some_and(|t| t.p.map_or(row.exact, |p| p < AUTO_ALPHA))
+        })
         .map(|row| row.order)
         .max()
         .unwrap_or(Order::Linear)
@@ -90,13 +108,20 @@ pub fn auto_order(table: &[Sequential]) -> Order {
 /// largest p-value above `alpha` among those no other term contains (a main
 /// effect stays while an interaction or power of it stays). Returns the kept
 /// terms and the dropped ones, in order of removal.
-pub fn backward(data: &Data, mut terms: Vec<Term>, alpha: f64, pure: PureError) -> Result<(Vec<Term>, Vec<Term>), FitError> {
+pub fn backward(
+    data: &Data,
+    mut terms: Vec<Term>,
+    alpha: f64,
+    pure: PureError,
+) -> Result<(Vec<Term>, Vec<Term>), FitError> {
     let mut removed = Vec::new();
     loop {
         let fit = Fit::new(data, &terms)?;
         let anova = Anova::new(&fit, data, pure);
         let worst = (0..terms.len())
-            .filter(|&j| !terms[j].is_intercept() && !terms.iter().any(|u| terms[j].contained_in(u)))
+            .filter(|&j| {
+                !terms[j].is_intercept() && !terms.iter().any(|u| terms[j].contained_in(u))
+            })
             .filter_map(|j| anova.terms[j].p.filter(|&p| p > alpha).map(|p| (p, j)))
             .max_by(|a, b| a.0.total_cmp(&b.0));
         match worst {

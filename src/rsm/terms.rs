@@ -13,7 +13,9 @@ pub struct Term {
 
 impl Term {
     pub fn intercept(factors: usize) -> Term {
-        Term { powers: vec![0; factors] }
+        Term {
+            powers: vec![0; factors],
+        }
     }
 
     pub fn degree(&self) -> u32 {
@@ -31,7 +33,13 @@ impl Term {
         }
         let parts: Vec<String> = (self.powers.iter().zip(factors))
             .filter(|(p, _)| **p > 0)
-            .map(|(&p, f)| if p == 1 { f.clone() } else { format!("{f}^{p}") })
+            .map(|(&p, f)| {
+                if p == 1 {
+                    f.clone()
+                } else {
+                    format!("{f}^{p}")
+                }
+            })
             .collect();
         parts.join("*")
     }
@@ -104,7 +112,9 @@ impl Order {
 
 fn monomials(powers: &mut Vec<u8>, i: usize, left: u32, out: &mut Vec<Term>) {
     if i == powers.len() {
-        out.push(Term { powers: powers.clone() });
+        out.push(Term {
+            powers: powers.clone(),
+        });
         return;
     }
     for p in 0..=left {
@@ -161,7 +171,10 @@ pub fn actual_coefficients(terms: &[Term], coded: &[f64], coding: &[Coding]) -> 
             *acc.entry(pw).or_insert(0.0) += v;
         }
     }
-    let out: Vec<f64> = terms.iter().map(|t| acc.remove(&t.powers).unwrap_or(0.0)).collect();
+    let out: Vec<f64> = terms
+        .iter()
+        .map(|t| acc.remove(&t.powers).unwrap_or(0.0))
+        .collect();
     assert!(acc.is_empty(), "term set is not hierarchical");
     out
 }
@@ -182,7 +195,9 @@ pub fn is_hierarchical(terms: &[Term]) -> bool {
 /// Every monomial dividing `t`, `t` itself included.
 fn divisors(t: &Term, powers: &mut Vec<u8>, i: usize, out: &mut Vec<Term>) {
     if i == powers.len() {
-        out.push(Term { powers: powers.clone() });
+        out.push(Term {
+            powers: powers.clone(),
+        });
         return;
     }
     for p in 0..=t.powers[i] {
@@ -204,13 +219,18 @@ mod tests {
     #[test]
     fn term_sets_in_design_expert_order() {
         assert_eq!(names(Order::Linear), ["1", "A", "B", "C"]);
-        assert_eq!(names(Order::TwoFi), ["1", "A", "B", "C", "A*B", "A*C", "B*C"]);
+        assert_eq!(
+            names(Order::TwoFi),
+            ["1", "A", "B", "C", "A*B", "A*C", "B*C"]
+        );
         assert_eq!(names(Order::Quadratic)[7..], ["A^2", "B^2", "C^2"]);
         let cubic = names(Order::Cubic);
         assert_eq!(cubic.len(), 20);
         assert_eq!(
             cubic[10..],
-            ["A*B*C", "A^2*B", "A^2*C", "A*B^2", "A*C^2", "B^2*C", "B*C^2", "A^3", "B^3", "C^3"]
+            [
+                "A*B*C", "A^2*B", "A^2*C", "A*B^2", "A*C^2", "B^2*C", "B*C^2", "A^3", "B^3", "C^3"
+            ]
         );
         for o in Order::FITTED {
             assert!(is_hierarchical(&o.terms(3)));
@@ -219,9 +239,20 @@ mod tests {
 
     #[test]
     fn actual_coefficients_reproduce_the_coded_polynomial() {
-        let coding = [Coding { low: 15.0, high: 18.0 }, Coding { low: 12.0, high: 13.0 }];
+        let coding = [
+            Coding {
+                low: 15.0,
+                high: 18.0,
+            },
+            Coding {
+                low: 12.0,
+                high: 13.0,
+            },
+        ];
         let terms = Order::Cubic.terms(2);
-        let coded: Vec<f64> = (0..terms.len()).map(|i| (i as f64 * 0.7).sin() * 10.0).collect();
+        let coded: Vec<f64> = (0..terms.len())
+            .map(|i| (i as f64 * 0.7).sin() * 10.0)
+            .collect();
         let actual = actual_coefficients(&terms, &coded, &coding);
         for x in [[15.0, 12.0], [16.1, 12.7], [18.0, 13.0]] {
             let xc: Vec<f64> = x.iter().zip(&coding).map(|(v, c)| c.code(*v)).collect();
@@ -229,7 +260,11 @@ mod tests {
             let by_actual: f64 = terms.iter().zip(&actual).map(|(t, b)| b * t.eval(&x)).sum();
             // Actual-unit monomials reach 18³ ≈ 6e3 times coefficients that
             // cancel to O(10): allow that cancellation times a few ε.
-            let scale: f64 = terms.iter().zip(&actual).map(|(t, b)| (b * t.eval(&x)).abs()).sum();
+            let scale: f64 = terms
+                .iter()
+                .zip(&actual)
+                .map(|(t, b)| (b * t.eval(&x)).abs())
+                .sum();
             assert!((by_coded - by_actual).abs() <= 16.0 * f64::EPSILON * scale);
         }
     }
@@ -241,6 +276,11 @@ mod tests {
         let a2 = Term { powers: vec![2, 0] };
         assert!(a.contained_in(&ab) && a.contained_in(&a2) && !ab.contained_in(&a2));
         assert!(!is_hierarchical(&[Term::intercept(2), ab.clone()]));
-        assert!(is_hierarchical(&[Term::intercept(2), a, Term { powers: vec![0, 1] }, ab]));
+        assert!(is_hierarchical(&[
+            Term::intercept(2),
+            a,
+            Term { powers: vec![0, 1] },
+            ab
+        ]));
     }
 }

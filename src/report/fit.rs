@@ -1,0 +1,357 @@
+//! A fitted surface as people and tools read it: the aligned ANOVA report
+//! (Design-Expert's sections), the JSON with every number, and the
+//! coefficient CSV (`--surface`).
+
+use serde_json::{Map, Value, json};
+
+use crate::rsm::Analysis;
+use crate::rsm::anova::Source;
+use crate::rsm::data::Data;
+
+use super::fmt_float;
+
+/// What a report names: the response, its unit, and how the model was chosen.
+pub struct Subject<'a> {
+    pub response: &'a str,
+    pub unit: Option<String>,
+    pub model: String,
+    pub data: &'a Data,
+}
+
+/// `x` with `sig` significant digits, without exponent where it reads well.
+fn sig(x: f64, sig: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if !(-4..=8).contains(&mag) {
+        return format!("{:.*e}", sig - 1, x);
+    }
+    let decimals = (sig as i32 - 1 - mag).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+fn p_value(p: Option<f64>) -> String {
+    match p {
+        Some(p) if p < 1e-4 => "< 0.0001".into(),
+        Some(p) => format!("{p:.4}"),
+        None => "—".into(),
+    }
+}
+
+fn opt(x: Option<f64>, f: impl Fn(f64) -> String) -> String {
+    x.map(f).unwrap_or_else(|| "—".into())
+}
+
+/// Columns padded to their widest cell; the first left-aligned, the rest right.
+fn aligned(rows: &[Vec<String>]) -> String {
+    let cols = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let width: Vec<usize> = (0..cols)
+        .map(|c| {
+            rows.iter()
+                .filter_map(|r| r.get(c))
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    for r in rows {
+        let mut line = String::new();
+        for (c, cell) in r.iter().enumerate() {
+            let pad = " ".repeat(width[c] - cell.chars().count());
+            if c == 0 {
+                line.push_str(&format!("{cell}{pad}"));
+            } else {
+                line.push_str(&format!("  {pad}{cell}"));
+            }
+        }
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+/// The columns of an ANOVA table.
+const SOURCE_HEAD: [&str; 6] = [
+    "Source",
+    "Sum of squares",
+    "df",
+    "Mean square",
+    "F value",
+    "p-value",
+];
+
+fn source_row(name: &str, s: &Source) -> Vec<String> {
+    vec![
+        name.into(),
+        sig(s.ss, 6),
+        s.df.to_string(),
+        sig(s.ms, 6),
+        opt(s.f, |f| format!("{f:.2}")),
+        p_value(s.p),
+    ]
+}
+
+/// The aligned report.
+pub fn table(a: &Analysis, s: &Subject) -> String {
+    let an = &a.anova;
+    let d = s.data;
+    let unit = s
+        .unit
+        .as_deref()
+        .map(|u| format!(" ({u})"))
+        .unwrap_or_default();
+    let mut out = format!("Response: {}{unit}\nModel: {}\n", s.response, s.model);
+    out.push_str(&rows_line(d));
+    let coding: Vec<String> = d
+        .factors
+        .iter()
+        .zip(&d.coding)
+        .map(|(f, c)| format!("{f} [{}, {}]", fmt_float(c.low), fmt_float(c.high)))
+        .collect();
+    out.push_str(&format!(
+        "Coded to [-1, 1] by {}: {}\n",
+        coding_source(d),
+        coding.join(", ")
+    ));
+    if !a.removed.is_empty() {
+        out.push_str(&format!(
+            "Removed by backward elimination: {}\n",
+            a.removed.join(", ")
+        ));
+    }
+    if an.exact {
+        out.push_str("The model reproduces the data to rounding: F, t and p do not exist.\n");
+    }
+
+    if let Some(seq) = &a.sequential {
+        out.push_str("\nSequential model sums of squares (Type I)\n");
+        let mut rows = vec![head(&SOURCE_HEAD)];
+        for row in seq {
+            match &row.test {
+                Some(t) => rows.push(source_row(&row.label(), t)),
+                None => rows.push(vec![row.label(), "aliased".into()]),
+            }
+        }
+        out.push_str(&aligned(&rows));
+        out.push_str(&format!("Suggested: {}\n", a.order.name()));
+    }
+
+    out.push_str("\nANOVA (partial sums of squares, Type III)\n");
+    let mut rows = vec![head(&SOURCE_HEAD)];
+    rows.push(source_row("Model", &an.model));
+    for t in &an.terms {
+        if let Some(src) = &t.anova {
+            rows.push(source_row(&format!("  {}", t.name), src));
+        }
+    }
+    rows.push(source_row("Residual", &an.residual));
+    if let Ok(l) = &an.lack_of_fit {
+        rows.push(source_row("  Lack of fit", &l.lack_of_fit));
+        rows.push(source_row("  Pure error", &l.pure_error));
+    }
+    rows.push(source_row("Cor total", &an.cor_total));
+    out.push_str(&aligned(&rows));
+    if let Err(why) = &an.lack_of_fit {
+        out.push_str(&format!("Lack of fit: not available, {why}\n"));
+    }
+
+    out.push_str("\nFit statistics\n");
+    let stats = [
+        ("Std. dev.", opt(an.std_dev, |x| sig(x, 6))),
+        ("Mean", sig(an.mean, 6)),
+        ("C.V. %", opt(an.cv_percent, |x| format!("{x:.2}"))),
+        ("PRESS", opt(an.press, |x| sig(x, 6))),
+        ("R²", format!("{:.4}", an.r2)),
+        ("Adjusted R²", opt(an.adj_r2, |x| format!("{x:.4}"))),
+        ("Predicted R²", opt(an.pred_r2, |x| format!("{x:.4}"))),
+        (
+            "Adeq precision",
+            opt(an.adeq_precision, |x| format!("{x:.4}")),
+        ),
+    ];
+    out.push_str(&aligned(&stats.map(|(k, v)| vec![k.to_string(), v])));
+
+    out.push_str("\nCoefficients (estimates and tests in coded units)\n");
+    let mut rows = vec![head(&[
+        "Term",
+        "Coded",
+        "Std. error",
+        "95% CI low",
+        "95% CI high",
+        "t",
+        "p-value",
+        "VIF",
+        "Actual",
+    ])];
+    for t in &an.terms {
+        rows.push(vec![
+            t.name.clone(),
+            sig(t.coef_coded, 6),
+            opt(t.se, |x| sig(x, 4)),
+            opt(t.ci95.map(|c| c.0), |x| sig(x, 6)),
+            opt(t.ci95.map(|c| c.1), |x| sig(x, 6)),
+            opt(t.t, |x| format!("{x:.2}")),
+            p_value(t.p),
+            opt(t.vif, |x| format!("{x:.2}")),
+            sig(t.coef_actual, 8),
+        ]);
+    }
+    out.push_str(&aligned(&rows));
+
+    out.push_str(&format!("\nIn actual units:\n{} =\n", s.response));
+    for t in &an.terms {
+        let sign = if t.coef_actual < 0.0 { "-" } else { "+" };
+        let name = if t.name == "1" {
+            String::new()
+        } else {
+            format!(" * {}", t.name)
+        };
+        out.push_str(&format!("  {sign} {}{name}\n", sig(t.coef_actual.abs(), 8)));
+    }
+    out
+}
+
+fn head(cells: &[&str]) -> Vec<String> {
+    cells.iter().map(|c| c.to_string()).collect()
+}
+
+fn coding_source(d: &Data) -> &'static str {
+    match d.coding_source {
+        "meta" => "the sweep's factor bounds (meta file)",
+        "data" => "the data's range",
+        _ => "the given bounds",
+    }
+}
+
+fn rows_line(d: &Data) -> String {
+    let mut notes = Vec::new();
+    if d.failed > 0 {
+        notes.push(format!(
+            "{} rows with a status other than ok left out",
+            d.failed
+        ));
+    }
+    if d.missing > 0 {
+        notes.push(format!("{} rows without a value left out", d.missing));
+    }
+    let notes = if notes.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", notes.join("; "))
+    };
+    format!("Rows: {}{notes}\n", d.rows())
+}
+
+fn source_json(s: &Source) -> Value {
+    json!({"ss": s.ss, "df": s.df, "ms": s.ms, "f": s.f, "p": s.p})
+}
+
+/// Every number of the analysis.
+pub fn json(a: &Analysis, s: &Subject) -> Value {
+    let an = &a.anova;
+    let d = s.data;
+    let terms: Vec<Value> = an
+        .terms
+        .iter()
+        .map(|t| {
+            json!({
+                "name": t.name,
+                "coef_actual": t.coef_actual,
+                "coef_coded": t.coef_coded,
+                "se": t.se,
+                "t": t.t,
+                "p": t.p,
+                "ci95": t.ci95.map(|c| [c.0, c.1]),
+                "vif": t.vif,
+            })
+        })
+        .collect();
+    let mut anova_terms = Map::new();
+    for t in &an.terms {
+        if let Some(src) = &t.anova {
+            anova_terms.insert(t.name.clone(), source_json(src));
+        }
+    }
+    let mut model = source_json(&an.model);
+    model["name"] = json!(s.model);
+    model["order"] = json!(a.order.name());
+    let (lof, lof_note) = match &an.lack_of_fit {
+        Ok(l) => {
+            let mut v = source_json(&l.lack_of_fit);
+            v["pure_error"] = source_json(&l.pure_error);
+            (v, Value::Null)
+        }
+        Err(why) => (Value::Null, json!(why)),
+    };
+    let factors: Vec<Value> = d
+        .factors
+        .iter()
+        .zip(&d.coding)
+        .map(|(f, c)| json!({"name": f, "low": c.low, "high": c.high}))
+        .collect();
+    let sequential = a.sequential.as_ref().map(|seq| {
+        seq.iter()
+            .map(|r| {
+                let mut v = r
+                    .test
+                    .as_ref()
+                    .map(source_json)
+                    .unwrap_or_else(|| json!({"aliased": true}));
+                v["source"] = json!(r.label());
+                v
+            })
+            .collect::<Vec<_>>()
+    });
+    json!({
+        "response": s.response,
+        "unit": s.unit,
+        "model": model,
+        "factors": factors,
+        "coding": d.coding_source,
+        "rows": {"used": d.rows(), "failed_left_out": d.failed, "missing_left_out": d.missing},
+        "removed": a.removed,
+        "sequential": sequential,
+        "exact": an.exact,
+        "terms": terms,
+        "anova": {
+            "model": source_json(&an.model),
+            "terms": anova_terms,
+            "residual": source_json(&an.residual),
+            "lack_of_fit": lof.clone(),
+            "cor_total": source_json(&an.cor_total),
+        },
+        "residual": source_json(&an.residual),
+        "lack_of_fit": lof,
+        "lack_of_fit_note": lof_note,
+        "std_dev": an.std_dev,
+        "mean": an.mean,
+        "cv_percent": an.cv_percent,
+        "press": an.press,
+        "r2": an.r2,
+        "adj_r2": an.adj_r2,
+        "pred_r2": an.pred_r2,
+        "adeq_precision": an.adeq_precision,
+    })
+}
+
+/// The coefficient table as CSV for other tools, `term,coef_actual,coef_coded,se,t,p`,
+/// one row per term: ŷ = Σ coef_actual · term evaluates the surface in actual
+/// units, with no coding needed.
+pub fn surface_csv(a: &Analysis) -> String {
+    let mut out = String::from("term,coef_actual,coef_coded,se,t,p\n");
+    let cell = |x: Option<f64>| x.map(fmt_float).unwrap_or_default();
+    for t in &a.anova.terms {
+        out.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            t.name,
+            fmt_float(t.coef_actual),
+            fmt_float(t.coef_coded),
+            cell(t.se),
+            cell(t.t),
+            cell(t.p)
+        ));
+    }
+    out
+}
