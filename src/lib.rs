@@ -9,6 +9,7 @@ pub mod backend;
 pub mod integrate;
 pub mod metrics;
 pub mod model;
+pub mod optimize;
 pub mod report;
 pub mod rsm;
 pub mod suggest;
