@@ -54,9 +54,15 @@ fn coefficients(a: &shiftsweep::rsm::Analysis) -> Vec<(String, f64)> {
         .collect()
 }
 
-fn check_equation(a: &shiftsweep::rsm::Analysis, equation: &[(&str, &str)], what: &str) {
+/// Every coefficient against the printed equation, but those in `skip`.
+fn check_equation(
+    a: &shiftsweep::rsm::Analysis,
+    equation: &[(&str, &str)],
+    skip: &[&str],
+    what: &str,
+) {
     let got = coefficients(a);
-    for (name, value) in &got {
+    for (name, value) in got.iter().filter(|(n, _)| !skip.contains(&n.as_str())) {
         match equation.iter().find(|(n, _)| n == name) {
             Some((_, v)) => printed(*value, v, &format!("{what} {name}")),
             // The seed omits terms whose coefficient prints as 0.00.
@@ -113,7 +119,7 @@ fn upshift_equations_26_to_30_and_table_9() {
         .unwrap()
         .coef_actual;
     assert!((thc2 - 8.17).abs() < 0.01);
-    check_equation_except(&a, &eq26, "thc^2", "(26)");
+    check_equation(&a, &eq26, &["thc^2"], "(26)");
     stats(&a, "28.61", "0.0001", "0.9735", "0.9395", "ΔΩe");
 
     // (27) ΔT_in: intercept −1811.35 (the minus sign lost in the seed).
@@ -129,7 +135,7 @@ fn upshift_equations_26_to_30_and_table_9() {
         ("thb^2", "-64.26"),
         ("thc^2", "31.26"),
     ];
-    check_equation(&a, &eq27, "(27)");
+    check_equation(&a, &eq27, &[], "(27)");
     stats(&a, "69.28", "<0.0001", "0.9889", "0.9746", "ΔT_in");
 
     // (28) Δω_MR: the seed's coefficients (53.65, 3.89, −16.48, 2.82, …) and
@@ -148,7 +154,7 @@ fn upshift_equations_26_to_30_and_table_9() {
         ("thb^2", "0.99"),
         ("thc^2", "-0.35"),
     ];
-    check_equation(&a, &eq28_refit, "(28) refitted");
+    check_equation(&a, &eq28_refit, &[], "(28) refitted");
     stats(&a, "86.80", "<0.0001", "0.9911", "0.9797", "Δω_MR");
 
     // (29) ΔT_out.
@@ -164,7 +170,7 @@ fn upshift_equations_26_to_30_and_table_9() {
         ("thb^2", "-78.87"),
         ("thc^2", "79.25"),
     ];
-    check_equation(&a, &eq29, "(29)");
+    check_equation(&a, &eq29, &[], "(29)");
     stats(&a, "52.46", "<0.0001", "0.9854", "0.9666", "ΔT_out");
 
     // (30) Δτ_f. Table 9 prints R² = 0.9829, but its own adjusted R² 0.9753
@@ -182,22 +188,8 @@ fn upshift_equations_26_to_30_and_table_9() {
         ("thb^2", "-50.07"),
         ("thc^2", "22.98"),
     ];
-    check_equation(&a, &eq30, "(30)");
+    check_equation(&a, &eq30, &[], "(30)");
     stats(&a, "71.21", "<0.0001", "0.9892", "0.9753", "Δτ_f");
-}
-
-fn check_equation_except(
-    a: &shiftsweep::rsm::Analysis,
-    eq: &[(&str, &str)],
-    skip: &str,
-    what: &str,
-) {
-    let kept: Vec<(&str, &str)> = eq.iter().copied().filter(|(n, _)| *n != skip).collect();
-    let got = coefficients(a);
-    for (name, value) in got.iter().filter(|(n, _)| n != skip) {
-        let (_, v) = kept.iter().find(|(n, _)| n == name).unwrap();
-        printed(*value, v, &format!("{what} {name}"));
-    }
 }
 
 #[test]
@@ -212,6 +204,7 @@ fn downshift_backward_elimination_gives_equations_31_to_33_and_table_11() {
     check_equation(
         &a,
         &[("1", "-468.61"), ("tlb", "24.13"), ("tlc", "-10.16")],
+        &[],
         "(31)",
     );
     assert_eq!(a.anova.terms.len(), 3);
@@ -237,7 +230,7 @@ fn downshift_backward_elimination_gives_equations_31_to_33_and_table_11() {
         ("tlb^2", "61.77"),
         ("tlc^2", "8.37"),
     ];
-    check_equation(&a, &eq32, "(32)");
+    check_equation(&a, &eq32, &[], "(32)");
     assert_eq!(a.removed.len(), 2);
     assert_eq!(a.anova.terms.len(), 8);
     // Table 11 lists ΔT_in's full quadratic.
@@ -260,6 +253,7 @@ fn downshift_backward_elimination_gives_equations_31_to_33_and_table_11() {
     check_equation(
         &a,
         &[("1", "-30.83"), ("tlb", "1.71"), ("tlc", "-0.7")],
+        &[],
         "(33)",
     );
     stats(&a, "7.84", "0.0052", "0.5283", "0.4609", "Δω_MR");
@@ -336,7 +330,9 @@ fn known_coefficients_are_recovered() {
     for (t, (name, want)) in a.anova.terms.iter().zip(TRUTH) {
         assert_eq!(t.name, name);
         assert!(
-            (t.coef_actual - want).abs() <= 1e-11 * 200.0,
+            // Rounding only: coded coefficients of size ≲ 10 expand with
+            // factors up to (mid/half)² = 25 and cancel, ≈ 1e3·ε ≈ 2e-13.
+            (t.coef_actual - want).abs() <= 1e-10,
             "{name}: {}",
             t.coef_actual
         );

@@ -122,7 +122,7 @@ pub struct Anova {
 }
 
 /// Upper tail of F(df1, df2) at `f`.
-fn f_sf(f: f64, df1: usize, df2: usize) -> f64 {
+pub fn f_sf(f: f64, df1: usize, df2: usize) -> f64 {
     FisherSnedecor::new(df1 as f64, df2 as f64)
         .expect("positive degrees of freedom")
         .sf(f)

@@ -2,9 +2,7 @@
 //! order (`--model auto`), and hierarchical backward elimination
 //! (`--reduce ALPHA`).
 
-use statrs::distribution::{ContinuousCDF, FisherSnedecor};
-
-use super::anova::{Anova, PureError, Source};
+use super::anova::{Anova, PureError, Source, f_sf};
 use super::data::Data;
 use super::fit::{Fit, FitError};
 use super::terms::{Order, Term};
@@ -73,11 +71,7 @@ pub fn sequential(data: &Data) -> Result<Vec<Sequential>, FitError> {
         let mse = (df_resid > 0 && !fit.is_exact()).then(|| fit.sse / df_resid as f64);
         let ms = ss / df as f64;
         let f = mse.map(|m| ms / m);
-        let p = f.map(|f| {
-            FisherSnedecor::new(df as f64, df_resid as f64)
-                .expect("df > 0")
-                .sf(f)
-        });
+        let p = f.map(|f| f_sf(f, df, df_resid));
         rows.push(Sequential {
             order,
             test: Some(Source { ss, df, ms, f, p }),
@@ -116,6 +110,7 @@ pub fn backward(
 ) -> Result<(Vec<Term>, Vec<Term>), FitError> {
     let mut removed = Vec::new();
     loop {
+        debug_assert!(super::terms::is_hierarchical(&terms));
         let fit = Fit::new(data, &terms)?;
         let anova = Anova::new(&fit, data, pure);
         let worst = (0..terms.len())
