@@ -10,6 +10,7 @@ pub mod integrate;
 pub mod metrics;
 pub mod model;
 pub mod optimize;
+pub mod pipeline;
 pub mod report;
 pub mod rsm;
 pub mod suggest;

@@ -12,6 +12,10 @@ use shiftsweep::backend::{Backend, CpuLockstep};
 use shiftsweep::integrate::{self, Method, Precision, reference};
 use shiftsweep::metrics::{catalogue, response_index};
 use shiftsweep::model::{Bound, Model, Params, SCALAR_KEYS, WINDOW_KEYS};
+use shiftsweep::optimize::pattern;
+use shiftsweep::optimize::simulator::Simulator;
+use shiftsweep::optimize::surrogate::Surfaces;
+use shiftsweep::pipeline::{self, On, PipelineError};
 use shiftsweep::report::{self, AtomicFile, TraceWriter};
 use shiftsweep::rsm::{self, ModelChoice, data::Data, terms::Order};
 use shiftsweep::sweep::SweepPlan;
@@ -39,6 +43,12 @@ enum Command {
     Merge(MergeArgs),
     /// Fits a response surface to a results CSV and prints its ANOVA.
     Fit(FitArgs),
+    /// Optimises an objective of a sweep file on its fitted surfaces or on the
+    /// simulator, and simulates the optimum.
+    Optimize(OptimizeArgs),
+    /// The main job: sweep, fit every response, optimise every objective,
+    /// report (results.csv, fits.json, anova.md, optimum.csv, report.md).
+    Run(RunArgs),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
 }
@@ -111,6 +121,68 @@ struct FitArgs {
     /// Writes the coefficients as CSV (term, coef_actual, coef_coded, se, t, p).
     #[arg(long, value_name = "FILE.csv")]
     surface: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OnArg {
+    /// The fitted response surfaces (interior point, multi-start).
+    Surrogate,
+    /// The simulator itself (a coarse pass, then batched pattern search).
+    Simulator,
+}
+
+#[derive(clap::Args)]
+struct OptimizeArgs {
+    /// The sweep file with the `[[objective]]` tables.
+    spec: PathBuf,
+    /// The sweep's results CSV (needed for the surfaces; on the simulator it
+    /// adds the surface optimum as a start and the predictions).
+    #[arg(long, value_name = "FILE.csv")]
+    data: Option<PathBuf>,
+    /// The objective's name.
+    #[arg(long, required_unless_present = "pareto")]
+    objective: Option<String>,
+    #[arg(long, value_enum, default_value = "surrogate")]
+    on: OnArg,
+    /// The trade-off of two responses on the surfaces (ε-constraints), as CSV
+    /// on stdout (with --objective, its constraints apply).
+    #[arg(long, value_delimiter = ',', num_args = 1, value_name = "R1,R2")]
+    pareto: Option<Vec<String>>,
+    /// Points on the Pareto front.
+    #[arg(long, default_value_t = 21, value_name = "N")]
+    points: usize,
+    /// Where the simulations run.
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
+    /// Precision of the simulations.
+    #[arg(long, value_enum, default_value = "f64")]
+    precision: PrecisionArg,
+    /// Mesh size (coded units) that ends the search on the simulator.
+    #[arg(long, default_value_t = 1e-3)]
+    tol: f64,
+    /// Most runs the search on the simulator may use.
+    #[arg(long, default_value_t = 5000, value_name = "N")]
+    max_runs: usize,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// The sweep file; without one, both shipped paper pipelines run, into
+    /// DIR/paper-upshift-bbd and DIR/paper-downshift-bbd.
+    spec: Option<PathBuf>,
+    #[arg(long, value_name = "DIR")]
+    out_dir: PathBuf,
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
+    #[arg(long, value_enum, default_value = "f32")]
+    precision: PrecisionArg,
+    /// Continue an interrupted sweep (DIR/results.csv.partial).
+    #[arg(long)]
+    resume: bool,
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -258,6 +330,15 @@ fn simulate(args: &SimulateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The backend a `--backend` flag names.
+fn make_backend(b: BackendArg, p: PrecisionArg) -> Box<dyn Backend> {
+    match b {
+        BackendArg::Auto | BackendArg::Cpu => Box::new(CpuLockstep {
+            precision: precision(p),
+        }),
+    }
+}
+
 fn precision(p: PrecisionArg) -> Precision {
     match p {
         PrecisionArg::F32 => Precision::F32,
@@ -284,11 +365,7 @@ fn make_out_dir(out: &std::path::Path) -> Result<(), Failure> {
 fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec).map_err(bad)?;
     make_out_dir(&args.out)?;
-    let backend: Box<dyn Backend> = match args.backend {
-        BackendArg::Auto | BackendArg::Cpu => Box::new(CpuLockstep {
-            precision: precision(args.precision),
-        }),
-    };
+    let backend = make_backend(args.backend, args.precision);
     let opts = sweep_run::Options {
         shard: args.shard,
         resume: args.resume,
@@ -401,6 +478,189 @@ fn fit(args: &FitArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The shipped paper pipelines, embedded so `run` works from anywhere.
+const PAPER: [(&str, &str); 2] = [
+    (
+        "sweeps/paper-upshift-bbd.toml",
+        include_str!("../sweeps/paper-upshift-bbd.toml"),
+    ),
+    (
+        "sweeps/paper-downshift-bbd.toml",
+        include_str!("../sweeps/paper-downshift-bbd.toml"),
+    ),
+];
+
+fn pipeline_error(e: PipelineError) -> Failure {
+    match e {
+        PipelineError::Sweep(RunError::Resume { .. })
+        | PipelineError::Data(_)
+        | PipelineError::Objective(_) => bad(e),
+        _ => Failure::from(e),
+    }
+}
+
+fn run_job(args: &RunArgs) -> Result<(), Failure> {
+    let plans: Vec<(SweepPlan, PathBuf)> = match &args.spec {
+        Some(path) => vec![(SweepPlan::load(path).map_err(bad)?, args.out_dir.clone())],
+        None => PAPER
+            .iter()
+            .map(|(file, text)| {
+                let plan = SweepPlan::parse(text, file).map_err(bad)?;
+                let dir = args.out_dir.join(&plan.name);
+                Ok((plan, dir))
+            })
+            .collect::<Result<_, Failure>>()?,
+    };
+    let backend = make_backend(args.backend, args.precision);
+    let opts = sweep_run::Options {
+        shard: None,
+        resume: args.resume,
+        progress: !args.quiet,
+        chunk: None,
+    };
+    for (plan, dir) in &plans {
+        if !args.quiet {
+            eprintln!(
+                "{}: {} runs on {} ({}), {}",
+                plan.name,
+                plan.runs(),
+                backend.name(),
+                backend.adapter(),
+                backend.precision().name()
+            );
+        }
+        let written = pipeline::run(plan, backend.as_ref(), &opts, dir).map_err(pipeline_error)?;
+        for s in &written.strategies {
+            let x: Vec<String> = plan
+                .factors
+                .iter()
+                .zip(&s.x)
+                .map(|(f, v)| format!("{} = {}", f.name, report::sig(*v, 6)))
+                .collect();
+            println!(
+                "{}: {:<10} {:<10} {}  value {} (surface), {} (simulated)",
+                plan.name,
+                s.name,
+                s.status(),
+                x.join(", "),
+                s.predicted_value
+                    .map(|v| report::sig(v, 6))
+                    .unwrap_or("—".into()),
+                s.simulated_value
+                    .map(|v| report::sig(v, 6))
+                    .unwrap_or("—".into()),
+            );
+        }
+        if !args.quiet {
+            let files: Vec<String> = written
+                .files
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            eprintln!("wrote {}", files.join(", "));
+        }
+    }
+    Ok(())
+}
+
+fn optimize(args: &OptimizeArgs) -> Result<(), Failure> {
+    let plan = SweepPlan::load(&args.spec).map_err(bad)?;
+    let spec = args.spec.display();
+    let on = match args.on {
+        OnArg::Surrogate => On::Surrogate,
+        OnArg::Simulator => On::Simulator,
+    };
+    if !(args.tol > 0.0 && args.tol < 1.0) {
+        return Err(bad(anyhow::anyhow!(
+            "--tol {} must lie in (0, 1)",
+            args.tol
+        )));
+    }
+    let objective = match &args.objective {
+        Some(name) => Some(
+            plan.objectives
+                .iter()
+                .find(|o| o.name == *name)
+                .ok_or_else(|| {
+                    let names: Vec<&str> =
+                        plan.objectives.iter().map(|o| o.name.as_str()).collect();
+                    bad(anyhow::anyhow!(
+                        "{spec}: no [[objective]] `{name}`{}",
+                        if names.is_empty() {
+                            " (the file defines none)".to_string()
+                        } else {
+                            format!(" (defined: {})", names.join(", "))
+                        }
+                    ))
+                })?,
+        ),
+        None => None,
+    };
+    let fits = match &args.data {
+        Some(data) => pipeline::fit_all(&plan, data).map_err(bad)?,
+        None if on == On::Simulator && args.pareto.is_none() => Vec::new(),
+        None => {
+            return Err(bad(anyhow::anyhow!(
+                "--data FILE.csv is needed to fit the surfaces (run `shiftsweep sweep {spec}` first)"
+            )));
+        }
+    };
+    let surfaces = Surfaces::of(&fits);
+    let backend = make_backend(args.backend, args.precision);
+    let sim = Simulator {
+        plan: &plan,
+        backend: backend.as_ref(),
+    };
+    if let Some(pair) = &args.pareto {
+        let [a, b] = pair.as_slice() else {
+            return Err(bad(anyhow::anyhow!("--pareto takes two responses, R1,R2")));
+        };
+        let mut r = [0; 2];
+        for (slot, name) in r.iter_mut().zip([a, b]) {
+            *slot = response_index(name).map_err(bad).and_then(|i| {
+                plan.responses.contains(&i).then_some(i).ok_or_else(|| {
+                    bad(anyhow::anyhow!(
+                        "--pareto: `{name}` is not among {spec}'s responses"
+                    ))
+                })
+            })?;
+        }
+        if args.points < 2 {
+            return Err(bad(anyhow::anyhow!("--points must be at least 2")));
+        }
+        let constraints = objective.map(|o| o.constraints.clone()).unwrap_or_default();
+        let front =
+            pipeline::pareto(&plan, r, &constraints, &surfaces, &sim, args.points).map_err(bad)?;
+        print!("{}", report::optimum::pareto_csv(&plan, r, &front));
+        return Ok(());
+    }
+    let objective = objective.expect("required without --pareto");
+    let settings = pattern::Settings {
+        tol: args.tol,
+        max_runs: args.max_runs,
+        ..Default::default()
+    };
+    let strategy =
+        pipeline::optimize(&plan, objective, &surfaces, &sim, on, settings).map_err(bad)?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report::optimum::json(
+                &plan,
+                objective,
+                &strategy,
+                &plan.responses
+            ))?
+        );
+    } else {
+        print!(
+            "{}",
+            report::optimum::text(&plan, objective, &strategy, &plan.responses)
+        );
+    }
+    Ok(())
+}
+
 fn keys() {
     let p = Params::default();
     let w = SCALAR_KEYS.iter().map(|k| k.0.len()).max().unwrap_or(0);
@@ -429,6 +689,8 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep(args),
         Command::Merge(args) => merge_parts(args),
         Command::Fit(args) => fit(args),
+        Command::Optimize(args) => optimize(args),
+        Command::Run(args) => run_job(args),
         Command::Keys => {
             keys();
             Ok(())

@@ -1,18 +1,8 @@
 //! The `shiftsweep simulate` command as a user runs it: output formats, the
 //! trace file, and bad input (exit status 2, a message naming the key or file).
 
-use std::process::{Command, Output};
-
-fn shiftsweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shiftsweep"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{shiftsweep, stderr};
 
 #[test]
 fn simulate_prints_every_response_and_the_status() {

@@ -2,21 +2,12 @@
 //! surface files, rows left out, and bad input (exit status 2).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn shiftsweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shiftsweep"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::{shiftsweep, stderr};
 
 fn seed_up() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/seed_upshift_tables_6_8.csv")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 #[test]

@@ -177,3 +177,73 @@ fn an_infeasible_problem_is_reported_as_infeasible() {
         Solution::Optimum(o) => panic!("infeasible problem solved at {:?}", o.x),
     }
 }
+
+#[test]
+fn surrogate_and_simulator_optima_agree_where_the_surface_is_exact() {
+    use shiftsweep::optimize::objective::{Goal, Objective, Scaled};
+    use shiftsweep::optimize::pattern::{self, Settings};
+    use shiftsweep::optimize::surrogate::{self, Fitted, Surfaces};
+    use shiftsweep::rsm::{ModelChoice, data::Data, terms::Coding, terms::Order};
+    // A "simulator" that is a quadratic: its Box–Behnken fit is exact, so
+    // both paths minimise the same function, one by interior point on the
+    // fitted polynomial, one by pattern search on the function itself.
+    let q = |x: &[f64]| {
+        (x[0] - 16.2).powi(2)
+            + 3.0 * (x[1] - 12.9).powi(2)
+            + 0.5 * (x[2] - 13.0).powi(2)
+            + 0.4 * (x[0] - 16.2) * (x[1] - 12.9)
+    };
+    let bounds = [(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)];
+    let coding: Vec<Coding> = bounds
+        .iter()
+        .map(|&(low, high)| Coding { low, high })
+        .collect();
+    let design = shiftsweep::sweep::design::bbd(3, 3);
+    let xs: Vec<Vec<f64>> = design
+        .iter()
+        .map(|u| {
+            u.iter()
+                .zip(&coding)
+                .map(|(u, c)| c.mid() + c.half() * u)
+                .collect()
+        })
+        .collect();
+    let data = Data::new(
+        ["a", "b", "c"].map(String::from).to_vec(),
+        coding,
+        xs.concat(),
+        xs.iter().map(|x| q(x)).collect(),
+    );
+    let fitted = Fitted::new(0, data, ModelChoice::Order(Order::Quadratic), None);
+    assert!(fitted.analysis.as_ref().unwrap().fit.is_exact());
+    let objective = Objective {
+        name: "q".into(),
+        goal: Goal::Minimize(vec![Scaled {
+            response: 0,
+            scale: 1.0,
+            weight: 1.0,
+        }]),
+        constraints: vec![],
+    };
+    let Solution::Optimum(sur) =
+        surrogate::optimize(&objective, &bounds, &Surfaces::of(&[fitted])).unwrap()
+    else {
+        panic!("feasible")
+    };
+    let eval = |xs: &[Vec<f64>]| xs.iter().map(|x| Some(q(x))).collect();
+    let sim = pattern::search(&bounds, &[], &eval, &[], Settings::default()).unwrap();
+    // c has no cross term: its minimum 13 lies past the bound, so c = 12;
+    // then ∂q/∂a = ∂q/∂b = 0 at (16.2, 12.9), inside the box.
+    let want = [16.2, 12.9, 12.0];
+    close(&sur.x, &want);
+    // The pattern search stops at mesh 1e-3 (coded): within that times
+    // half the range of each factor.
+    for ((a, b), (l, h)) in sim.x.iter().zip(&want).zip(bounds) {
+        assert!(
+            (a - b).abs() <= 1e-3 * 0.5 * (h - l),
+            "{:?} vs {want:?}",
+            sim.x
+        );
+    }
+    assert!(sim.cost - sur.value <= 1e-5);
+}

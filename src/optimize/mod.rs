@@ -6,7 +6,13 @@
 //! Internally every factor is coded to u ∈ [−1, 1] (x = mid + half·u), so the
 //! difference steps and tolerances mean the same for every factor.
 
+pub mod expr;
 pub mod interior;
+pub mod objective;
+pub mod pareto;
+pub mod pattern;
+pub mod simulator;
+pub mod surrogate;
 
 use interior::{Func, Settings};
 
@@ -53,12 +59,38 @@ pub struct Optimum {
     pub starts: usize,
 }
 
-/// An owned constraint in coded units.
-type Boxed<'a> = Box<dyn Fn(&[f64]) -> f64 + 'a>;
+/// An owned scalar function.
+pub(crate) type Boxed<'a> = Box<dyn Fn(&[f64]) -> f64 + 'a>;
 
 /// A constraint counts as met within this (coded units, or the constraint's
 /// own units for nonlinear ones).
 pub const FEASIBILITY: f64 = 1e-6;
+
+/// An interior point stops within the barrier's distance (≈ μ) of an active
+/// bound: put such coordinates on the bound exactly (u = ±1) when that keeps
+/// every constraint and does not raise the objective beyond rounding, so an
+/// optimum on a face reads as 15, not 15.00000004.
+fn snap(local: &interior::Local, f: &dyn Fn(&[f64]) -> f64, cons: &[Func]) -> (Vec<f64>, f64) {
+    let near = |u: f64| {
+        if (u.abs() - 1.0).abs() <= FEASIBILITY {
+            u.signum()
+        } else {
+            u.clamp(-1.0, 1.0)
+        }
+    };
+    let u: Vec<f64> = local.x.iter().map(|&u| near(u)).collect();
+    let value = f(&u);
+    let keeps = cons.iter().all(|c| c(&u) <= FEASIBILITY)
+        && value <= local.value + 1e-9 * (1.0 + local.value.abs());
+    if keeps {
+        (u, value)
+    } else {
+        (
+            local.x.iter().map(|u| u.clamp(-1.0, 1.0)).collect(),
+            local.value,
+        )
+    }
+}
 
 /// Minimises from the box centre and `starts − 1` Sobol' points (seed 0),
 /// returning the best feasible local optimum (the first, on ties to 1e-12).
@@ -121,23 +153,19 @@ pub fn minimize(problem: &Problem, starts: usize) -> Solution {
         }
     }
     match best {
-        Some((start, local)) => Solution::Optimum(Optimum {
-            // Within FEASIBILITY of the box: clamp onto it exactly.
-            x: to_x(
-                &local
-                    .x
-                    .iter()
-                    .map(|u| u.clamp(-1.0, 1.0))
-                    .collect::<Vec<_>>(),
-            ),
-            value: local.value,
-            iterations: local.iterations,
-            total_iterations: total,
-            kkt: local.kkt,
-            start,
-            converged_starts: converged,
-            starts: points.len(),
-        }),
+        Some((start, local)) => {
+            let (u, value) = snap(&local, &f, &cref);
+            Solution::Optimum(Optimum {
+                x: to_x(&u),
+                value,
+                iterations: local.iterations,
+                total_iterations: total,
+                kkt: local.kkt,
+                start,
+                converged_starts: converged,
+                starts: points.len(),
+            })
+        }
         None => match least {
             Some(l) => Solution::Infeasible {
                 violation: l.violation,

@@ -8,7 +8,7 @@ use crate::rsm::Analysis;
 use crate::rsm::anova::Source;
 use crate::rsm::data::Data;
 
-use super::fmt_float;
+use super::{fmt_float, sig};
 
 /// What a report names: the response, its unit, and how the model was chosen.
 pub struct Subject<'a> {
@@ -16,19 +16,6 @@ pub struct Subject<'a> {
     pub unit: Option<String>,
     pub model: String,
     pub data: &'a Data,
-}
-
-/// `x` with `sig` significant digits, without exponent where it reads well.
-fn sig(x: f64, sig: usize) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let mag = x.abs().log10().floor() as i32;
-    if !(-4..=8).contains(&mag) {
-        return format!("{:.*e}", sig - 1, x);
-    }
-    let decimals = (sig as i32 - 1 - mag).max(0) as usize;
-    format!("{x:.decimals$}")
 }
 
 fn p_value(p: Option<f64>) -> String {

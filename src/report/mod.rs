@@ -7,12 +7,26 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 pub mod fit;
+pub mod optimum;
 pub mod results;
 
 use serde_json::{Map, Value, json};
 
 use crate::metrics::{Outcome, catalogue};
 use crate::model::rhs::SIGNAL_NAMES;
+
+/// `x` with `sig` significant digits, without exponent where it reads well.
+pub fn sig(x: f64, sig: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if !(-4..=8).contains(&mag) {
+        return format!("{:.*e}", sig - 1, x);
+    }
+    let decimals = (sig as i32 - 1 - mag).max(0) as usize;
+    format!("{x:.decimals$}")
+}
 
 /// A float in shortest round-trip form (Rust's `{:?}`), for CSV and tables.
 pub fn fmt_float(x: f64) -> String {

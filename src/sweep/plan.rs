@@ -8,9 +8,12 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 
 use super::design;
+use super::spec::FitSpec;
 use super::spec::{Alpha, DesignSpec, FactorSpec, Levels, SweepSpec};
 use crate::metrics::{response_index, response_names};
 use crate::model::{Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
+use crate::optimize::objective::Objective;
+use crate::rsm::{ModelChoice, terms::Order};
 
 /// A bad sweep file: the message names the file and the entry.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -44,7 +47,20 @@ pub struct SweepPlan {
     pub responses: Vec<usize>,
     /// The design as written.
     pub design: DesignSpec,
+    /// What `optimize` and `run` optimise, and the strategy they compare with
+    /// (actual units, factor order).
+    pub objectives: Vec<Objective>,
+    pub baseline: Option<Vec<f64>>,
+    pub fit: FitSettings,
     pub spec: SweepSpec,
+}
+
+/// How every response surface of the sweep is fitted (`[fit]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitSettings {
+    pub model: ModelChoice,
+    /// Backward elimination at this level.
+    pub reduce: Option<f64>,
 }
 
 impl SweepPlan {
@@ -55,16 +71,24 @@ impl SweepPlan {
             file: file.clone(),
             message: e.to_string(),
         })?;
-        let text = String::from_utf8(bytes.clone()).map_err(|_| SpecError {
+        let text = String::from_utf8(bytes).map_err(|_| SpecError {
             file: file.clone(),
             message: "not UTF-8 text".into(),
         })?;
-        let spec: SweepSpec = toml::from_str(&text).map_err(|e| SpecError {
-            file: file.clone(),
+        SweepPlan::parse(&text, &file)
+    }
+
+    /// Parses and validates a sweep file's text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<SweepPlan, SpecError> {
+        let spec: SweepSpec = toml::from_str(text).map_err(|e| SpecError {
+            file: file.to_string(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        let hash = format!("{:x}", Sha256::digest(&bytes));
-        SweepPlan::new(spec, hash).map_err(|message| SpecError { file, message })
+        let hash = format!("{:x}", Sha256::digest(text.as_bytes()));
+        SweepPlan::new(spec, hash).map_err(|message| SpecError {
+            file: file.to_string(),
+            message,
+        })
     }
 
     /// Validates a parsed spec; errors name the entry.
@@ -97,16 +121,37 @@ impl SweepPlan {
         if points.is_empty() {
             return Err("[design]: the design has no runs".into());
         }
+        let names: Vec<String> = factors.iter().map(|f| f.name.clone()).collect();
+        let mut objectives: Vec<Objective> = Vec::new();
+        for o in &spec.objective {
+            if objectives.iter().any(|p| p.name == o.name) {
+                return Err(format!("[[objective]] `{}` is defined twice", o.name));
+            }
+            objectives.push(Objective::resolve(o, &names, &responses)?);
+        }
+        let baseline = spec
+            .baseline
+            .as_ref()
+            .map(|t| baseline(t, &factors))
+            .transpose()?;
         let plan = SweepPlan {
             name: spec.name.clone(),
             hash,
             base,
-            factors,
             points,
             responses,
             design: spec.design.clone(),
+            objectives,
+            baseline,
+            fit: fit_settings(&spec.fit)?,
+            factors,
             spec,
         };
+        if let Some(b) = &plan.baseline {
+            plan.params_at(b)
+                .and_then(|p| p.validate().map(|_| ()))
+                .map_err(|e| format!("[baseline]: {e}"))?;
+        }
         for run in 0..plan.points.len() {
             plan.params(run)
                 .and_then(|p| p.validate().map(|_| ()))
@@ -121,8 +166,13 @@ impl SweepPlan {
 
     /// The parameter set of one run: the base with every factor's key set.
     pub fn params(&self, run: usize) -> Result<Params, ParamError> {
+        self.params_at(&self.points[run])
+    }
+
+    /// The parameter set at any point (actual units, factor order).
+    pub fn params_at(&self, point: &[f64]) -> Result<Params, ParamError> {
         let mut p = self.base.clone();
-        for (f, &x) in self.factors.iter().zip(&self.points[run]) {
+        for (f, &x) in self.factors.iter().zip(point) {
             p.set(&f.key, Value::Number(x))?;
         }
         Ok(p)
@@ -300,4 +350,54 @@ fn points(d: &DesignSpec, factors: &[Factor]) -> Result<Vec<Vec<f64>>, String> {
                 .collect()
         })
         .collect())
+}
+
+/// `[baseline]`: a value for every factor, inside its range or not (a
+/// baseline may sit outside the swept box), by factor name.
+fn baseline(t: &toml::Table, factors: &[Factor]) -> Result<Vec<f64>, String> {
+    for key in t.keys() {
+        if !factors.iter().any(|f| f.name == *key) {
+            let names: Vec<&str> = factors.iter().map(|f| f.name.as_str()).collect();
+            return Err(format!(
+                "[baseline]: `{key}` is not a factor{}",
+                crate::suggest::nearest(key, names.iter().copied())
+                    .map(|s| format!(" (did you mean `{s}`?)"))
+                    .unwrap_or_else(|| format!(" (factors: {})", names.join(", ")))
+            ));
+        }
+    }
+    factors
+        .iter()
+        .map(|f| match t.get(&f.name) {
+            Some(toml::Value::Float(v)) if v.is_finite() => Ok(*v),
+            Some(toml::Value::Integer(v)) => Ok(*v as f64),
+            Some(v) => Err(format!("[baseline]: `{}` = {v} is not a number", f.name)),
+            None => Err(format!("[baseline]: no value for factor `{}`", f.name)),
+        })
+        .collect()
+}
+
+/// `[fit]`: model name and reduction level.
+fn fit_settings(f: &FitSpec) -> Result<FitSettings, String> {
+    let model = match f.model.as_str() {
+        "linear" => ModelChoice::Order(Order::Linear),
+        "2fi" => ModelChoice::Order(Order::TwoFi),
+        "quadratic" => ModelChoice::Order(Order::Quadratic),
+        "cubic" => ModelChoice::Order(Order::Cubic),
+        "auto" => ModelChoice::Auto,
+        m => {
+            return Err(format!(
+                "[fit]: `model` = `{m}`: expected linear, 2fi, quadratic, cubic or auto"
+            ));
+        }
+    };
+    if let Some(a) = f.reduce
+        && !(a > 0.0 && a < 1.0)
+    {
+        return Err(format!("[fit]: `reduce` = {a} must lie in (0, 1)"));
+    }
+    Ok(FitSettings {
+        model,
+        reduce: f.reduce,
+    })
 }

@@ -17,14 +17,92 @@ pub struct SweepSpec {
     #[serde(default)]
     pub factor: Vec<FactorSpec>,
     pub design: DesignSpec,
-    /// Objectives, the baseline and fit settings belong to `optimize` and `run`,
-    /// which validate them; a sweep carries them along untouched.
+    /// What `optimize` and `run` optimise (validated with the plan, so a bad
+    /// objective stops a sweep before it starts).
     #[serde(default)]
-    pub objective: Vec<toml::Value>,
+    pub objective: Vec<ObjectiveSpec>,
+    /// The strategy optimised ones are compared against: factor name → value.
     #[serde(default)]
-    pub baseline: Option<toml::Value>,
+    pub baseline: Option<toml::Table>,
+    /// How `optimize` and `run` fit the response surfaces.
     #[serde(default)]
-    pub fit: Option<toml::Value>,
+    pub fit: FitSpec,
+}
+
+/// `[[objective]]`: exactly one of `minimize` and `desirability`, and
+/// optional constraints such as `"thb <= tha - 2"` or
+/// `"up.thrust.overshoot <= 4000"`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectiveSpec {
+    pub name: String,
+    #[serde(default)]
+    pub minimize: Option<Vec<ScaledSpec>>,
+    #[serde(default)]
+    pub desirability: Option<Vec<DesireSpec>>,
+    #[serde(default)]
+    pub constraints: Vec<String>,
+}
+
+/// One term of a weighted sum: weight · response / scale.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScaledSpec {
+    pub response: String,
+    pub scale: f64,
+    #[serde(default = "one")]
+    pub weight: f64,
+}
+
+/// One Derringer–Suich desirability: goal `minimize`, `maximize` or
+/// `target` (with `target`), acceptable range low..high, shape `weight`,
+/// `importance` 1–5.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DesireSpec {
+    pub response: String,
+    pub goal: String,
+    pub low: f64,
+    pub high: f64,
+    #[serde(default)]
+    pub target: Option<f64>,
+    #[serde(default = "one")]
+    pub weight: f64,
+    #[serde(default = "three")]
+    pub importance: f64,
+}
+
+/// `[fit]`: the model every response surface gets.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FitSpec {
+    /// `linear`, `2fi`, `quadratic`, `cubic` or `auto`.
+    #[serde(default = "auto")]
+    pub model: String,
+    /// Hierarchical backward elimination at this level.
+    #[serde(default)]
+    pub reduce: Option<f64>,
+}
+
+impl Default for FitSpec {
+    fn default() -> Self {
+        FitSpec {
+            model: auto(),
+            reduce: None,
+        }
+    }
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn three() -> f64 {
+    3.0
+}
+
+fn auto() -> String {
+    "auto".into()
 }
 
 /// One swept factor: a name for the CSV column and the model key it sets.

@@ -1,0 +1,72 @@
+//! The simulator as a function of the factors: batches of points become
+//! parameter sets of the sweep's base model, run on a backend. Used to
+//! optimise on the simulator itself and to check every surface optimum.
+
+use super::FEASIBILITY;
+use super::objective::Objective;
+use super::pattern::{self, Found, Settings};
+use crate::backend::Backend;
+use crate::metrics::{Outcome, Status};
+use crate::model::Model;
+use crate::sweep::SweepPlan;
+
+pub struct Simulator<'a> {
+    pub plan: &'a SweepPlan,
+    pub backend: &'a dyn Backend,
+}
+
+impl Simulator<'_> {
+    /// Runs every point as one batch; `None` where the point's parameter set
+    /// is invalid (MODEL.md §1), which no run can represent.
+    pub fn outcomes(&self, points: &[Vec<f64>]) -> Vec<Option<Outcome>> {
+        let models: Vec<Option<Model>> = points
+            .iter()
+            .map(|x| self.plan.params_at(x).ok().and_then(|p| Model::new(p).ok()))
+            .collect();
+        let valid: Vec<Model> = models.iter().flatten().cloned().collect();
+        let mut out = self.backend.run(&valid, &|_| {}).into_iter();
+        models
+            .iter()
+            .map(|m| m.as_ref().and_then(|_| out.next()))
+            .collect()
+    }
+
+    /// Minimises `objective` on the simulator by [`pattern::search`] from a
+    /// coarse pass that includes `starts`.
+    pub fn optimize(
+        &self,
+        objective: &Objective,
+        starts: &[Vec<f64>],
+        settings: Settings,
+    ) -> Option<Found> {
+        let bounds: Vec<(f64, f64)> = self.plan.factors.iter().map(|f| (f.low, f.high)).collect();
+        let linear = objective.linear();
+        let eval = |xs: &[Vec<f64>]| -> Vec<Option<f64>> {
+            self.outcomes(xs)
+                .iter()
+                .zip(xs)
+                .map(|(o, x)| o.as_ref().and_then(|o| cost(objective, x, o)))
+                .collect()
+        };
+        pattern::search(&bounds, &linear, &eval, starts, settings)
+    }
+}
+
+/// The objective's cost of one run: `None` unless the run is `ok`, every
+/// response it uses exists and every response constraint holds.
+pub fn cost(objective: &Objective, x: &[f64], o: &Outcome) -> Option<f64> {
+    if o.status != Status::Ok {
+        return None;
+    }
+    let used = objective.responses();
+    if used.iter().any(|&k| o.responses[k].is_none()) {
+        return None;
+    }
+    let r = |k: usize| o.responses[k].expect("checked");
+    let feasible = objective
+        .constraints
+        .iter()
+        .filter(|c| !c.is_linear())
+        .all(|c| c.excess(x, &r) <= FEASIBILITY * c.bound.abs().max(1.0));
+    feasible.then(|| objective.cost(&r))
+}

@@ -1,0 +1,484 @@
+//! Optimised strategies as people and tools read them: the `optimize`
+//! report and JSON, the `run` job's fits.json, anova.md, optimum.csv and
+//! report.md (the seed's Tables 12–13: each strategy against the baseline,
+//! per response, on the surfaces and in simulation), and the Pareto CSV.
+
+use serde_json::{Map, Value, json};
+
+use super::{fit, fmt_float, sig};
+use crate::metrics::{catalogue, response_names};
+use crate::optimize::Solution;
+use crate::optimize::objective::{Goal, Objective};
+use crate::optimize::pareto::Point;
+use crate::optimize::surrogate::Fitted;
+use crate::pipeline::{Search, Strategy};
+use crate::sweep::SweepPlan;
+use crate::sweep::run::Summary;
+
+/// Significant digits in the Markdown and text reports.
+const DIGITS: usize = 6;
+
+fn opt(x: Option<f64>) -> String {
+    x.map(|v| sig(v, DIGITS)).unwrap_or_else(|| "—".into())
+}
+
+fn csv_opt(x: Option<f64>) -> String {
+    x.map(fmt_float).unwrap_or_default()
+}
+
+fn factor_names(plan: &SweepPlan) -> Vec<String> {
+    plan.factors.iter().map(|f| f.name.clone()).collect()
+}
+
+fn unit(r: usize) -> String {
+    catalogue()[r].unit()
+}
+
+/// `y − ŷ` and `100·(y − ŷ)/|ŷ|`: how far the simulation is from the surface.
+fn gap(predicted: Option<f64>, simulated: Option<f64>) -> (Option<f64>, Option<f64>) {
+    match (predicted, simulated) {
+        (Some(p), Some(s)) => (Some(s - p), (p != 0.0).then(|| 100.0 * (s - p) / p.abs())),
+        _ => (None, None),
+    }
+}
+
+/// "Σ w·r/s" or "D(…)", for reports.
+pub fn describe(o: &Objective) -> String {
+    let names = response_names();
+    let goal = match &o.goal {
+        Goal::Minimize(t) => format!(
+            "minimize {}",
+            t.iter()
+                .map(|t| {
+                    let w = if t.weight == 1.0 {
+                        String::new()
+                    } else {
+                        format!("{}·", t.weight)
+                    };
+                    format!("{w}{}/{}", names[t.response], t.scale)
+                })
+                .collect::<Vec<_>>()
+                .join(" + ")
+        ),
+        Goal::Desirability(t) => format!(
+            "maximize the desirability of {}",
+            t.iter()
+                .map(|t| names[t.response].clone())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    let cons: Vec<&str> = o.constraints.iter().map(|c| c.text.as_str()).collect();
+    if cons.is_empty() {
+        goal
+    } else {
+        format!("{goal} subject to {}", cons.join(", "))
+    }
+}
+
+fn search_line(s: &Strategy) -> String {
+    match &s.search {
+        Search::Baseline => "the [baseline] table".into(),
+        Search::Surface(o) => format!(
+            "{} interior-point iterations from start {} of {} ({} converged, {} in all), KKT residual {:.1e}",
+            o.iterations, o.start, o.starts, o.converged_starts, o.total_iterations, o.kkt
+        ),
+        Search::Simulator(f) => format!(
+            "{} runs: a coarse pass and {} batched polls, final mesh {:.1e} (coded){}",
+            f.runs,
+            f.polls,
+            f.step,
+            if f.converged {
+                ""
+            } else {
+                ", run budget spent"
+            }
+        ),
+        Search::Infeasible(Some(v)) => {
+            format!("no start met the constraints; least violation {v:.3e}")
+        }
+        Search::Infeasible(None) => "no simulated point met the constraints".into(),
+    }
+}
+
+fn sim_status(s: &Strategy) -> &'static str {
+    s.simulated
+        .as_ref()
+        .map(|o| o.status.name())
+        .unwrap_or("invalid_parameters")
+}
+
+/// The `optimize` report: optimum, search, and per response the surface's
+/// prediction, the simulation and the gap.
+pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) -> String {
+    let on = s.on.map(|o| o.name()).unwrap_or("—");
+    let mut out = format!(
+        "Objective: {} ({})\nOn: {on}\nStatus: {}\nSearch: {}\n",
+        o.name,
+        describe(o),
+        s.status(),
+        search_line(s)
+    );
+    let x: Vec<String> = factor_names(plan)
+        .iter()
+        .zip(&s.x)
+        .map(|(n, v)| format!("{n} = {}", sig(*v, DIGITS)))
+        .collect();
+    out.push_str(&format!("Optimum: {}\n", x.join(", ")));
+    out.push_str(&format!(
+        "Value: {} on the surfaces, {} simulated ({})\n\n",
+        opt(s.predicted_value),
+        opt(s.simulated_value),
+        sim_status(s)
+    ));
+    let names = response_names();
+    let w = responses.iter().map(|&r| names[r].len()).max().unwrap_or(8);
+    out.push_str(&format!(
+        "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  unit\n",
+        "response", "surface", "simulated", "gap", "gap %"
+    ));
+    for &r in responses {
+        let (p, y) = (s.predicted(r), s.simulated(r));
+        let (g, gp) = gap(p, y);
+        out.push_str(&format!(
+            "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  {}\n",
+            names[r],
+            opt(p),
+            opt(y),
+            opt(g),
+            gp.map(|v| format!("{v:.2}")).unwrap_or_else(|| "—".into()),
+            unit(r)
+        ));
+    }
+    out
+}
+
+fn by_name(pairs: impl Iterator<Item = (usize, Option<f64>)>) -> Value {
+    let names = response_names();
+    Value::Object(
+        pairs
+            .map(|(r, v)| (names[r].clone(), json!(v)))
+            .collect::<Map<_, _>>(),
+    )
+}
+
+/// The `optimize --json` object.
+pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) -> Value {
+    let x: Map<String, Value> = factor_names(plan)
+        .into_iter()
+        .zip(&s.x)
+        .map(|(n, v)| (n, json!(v)))
+        .collect();
+    let value = match s.on {
+        Some(crate::pipeline::On::Simulator) => s.simulated_value,
+        _ => s.predicted_value,
+    };
+    let search = match &s.search {
+        Search::Surface(o) => json!({
+            "iterations": o.iterations, "total_iterations": o.total_iterations,
+            "kkt": o.kkt, "start": o.start, "starts": o.starts,
+            "converged_starts": o.converged_starts,
+        }),
+        Search::Simulator(f) => json!({
+            "runs": f.runs, "polls": f.polls, "mesh": f.step, "converged": f.converged,
+        }),
+        Search::Infeasible(v) => json!({ "least_violation": v }),
+        Search::Baseline => Value::Null,
+    };
+    json!({
+        "objective": o.name,
+        "sense": o.sense(),
+        "on": s.on.map(|o| o.name()),
+        "status": s.status(),
+        "x": x,
+        "value": value,
+        "predicted_value": s.predicted_value,
+        "simulated_value": s.simulated_value,
+        "predicted": by_name(responses.iter().map(|&r| (r, s.predicted(r)))),
+        "simulated": by_name(responses.iter().map(|&r| (r, s.simulated(r)))),
+        "simulated_status": sim_status(s),
+        "gap": by_name(responses.iter().map(|&r| (r, gap(s.predicted(r), s.simulated(r)).0))),
+        "search": search,
+    })
+}
+
+fn subject<'a>(name: &'a str, f: &'a Fitted, model: String) -> fit::Subject<'a> {
+    fit::Subject {
+        response: name,
+        unit: Some(unit(f.response)),
+        model,
+        data: &f.data,
+    }
+}
+
+/// fits.json: one entry per response, the full analysis or why it failed.
+pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
+    let names = response_names();
+    let entries: Vec<Value> = fits
+        .iter()
+        .map(|f| {
+            let name = &names[f.response];
+            match &f.analysis {
+                Ok(a) => fit::json(a, &subject(name, f, a.model_name(plan.fit.reduce))),
+                Err(e) => json!({ "response": name, "error": e.to_string() }),
+            }
+        })
+        .collect();
+    serde_json::to_string_pretty(&json!({ "sweep": plan.name, "fits": entries }))
+        .expect("plain JSON")
+        + "\n"
+}
+
+/// anova.md: every response's ANOVA report.
+pub fn anova_md(plan: &SweepPlan, fits: &[Fitted]) -> String {
+    let names = response_names();
+    let mut out = format!("# {}: response surfaces\n", plan.name);
+    for f in fits {
+        let name = &names[f.response];
+        out.push_str(&format!("\n## {name}\n\n"));
+        match &f.analysis {
+            Ok(a) => {
+                let s = subject(name, f, a.model_name(plan.fit.reduce));
+                out.push_str(&format!("```text\n{}```\n", fit::table(a, &s)));
+            }
+            Err(e) => out.push_str(&format!("No surface: {e}.\n")),
+        }
+    }
+    out
+}
+
+/// optimum.csv: per strategy two rows, `surface` (the predictions) and
+/// `simulation`; columns strategy, source, status, value, factors, responses.
+pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
+    let names = response_names();
+    let mut out = format!(
+        "strategy,source,status,value,{},{}\n",
+        factor_names(plan).join(","),
+        plan.responses
+            .iter()
+            .map(|&r| names[r].as_str())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    for s in strategies {
+        let x: Vec<String> = s.x.iter().map(|v| fmt_float(*v)).collect();
+        for (source, status, value, get) in [
+            (
+                "surface",
+                s.status(),
+                s.predicted_value,
+                &(|r| s.predicted(r)) as &dyn Fn(usize) -> Option<f64>,
+            ),
+            ("simulation", sim_status(s), s.simulated_value, &|r| {
+                s.simulated(r)
+            }),
+        ] {
+            let ys: Vec<String> = plan.responses.iter().map(|&r| csv_opt(get(r))).collect();
+            out.push_str(&format!(
+                "{},{source},{status},{},{},{}\n",
+                s.name,
+                csv_opt(value),
+                x.join(","),
+                ys.join(",")
+            ));
+        }
+    }
+    out
+}
+
+/// A Markdown table row.
+fn row(cells: &[String]) -> String {
+    format!("| {} |\n", cells.join(" | "))
+}
+
+/// One comparison table (the seed's Tables 12–13) from `get`.
+fn comparison(
+    plan: &SweepPlan,
+    strategies: &[Strategy],
+    get: &dyn Fn(&Strategy, usize) -> Option<f64>,
+) -> String {
+    let names = response_names();
+    let mut head = vec!["strategy".to_string()];
+    head.extend(
+        plan.responses
+            .iter()
+            .map(|&r| format!("{} ({})", names[r], unit(r))),
+    );
+    let mut out = row(&head);
+    out.push_str(&row(&vec!["---".to_string(); head.len()]));
+    let base = strategies.iter().find(|s| s.name == "baseline");
+    for s in strategies {
+        let mut cells = vec![s.name.clone()];
+        cells.extend(plan.responses.iter().map(|&r| opt(get(s, r))));
+        out.push_str(&row(&cells));
+        if let (Some(b), false) = (base, s.name == "baseline") {
+            let mut cells = vec![format!("{} vs baseline", s.name)];
+            cells.extend(
+                plan.responses
+                    .iter()
+                    .map(|&r| match (get(b, r), get(s, r)) {
+                        (Some(b), Some(v)) if b != 0.0 => {
+                            format!("{:+.2} %", 100.0 * (v - b) / b.abs())
+                        }
+                        (Some(b), Some(v)) => format!("{:+}", sig(v - b, DIGITS)),
+                        _ => "—".into(),
+                    }),
+            );
+            out.push_str(&row(&cells));
+        }
+    }
+    out
+}
+
+/// report.md: the strategies, the simulated and predicted comparison tables,
+/// and the surface-against-simulation gaps at every optimum.
+pub fn markdown(
+    plan: &SweepPlan,
+    fits: &[Fitted],
+    strategies: &[Strategy],
+    sweep: &Summary,
+) -> String {
+    let names = response_names();
+    let meta = &sweep.meta;
+    let mut out = format!(
+        "# {}: optimised shift strategies\n\n\
+         Sweep: {} runs on {} ({}), {}, dt = {} s. Surfaces: `[fit]` model {}{}.\n",
+        plan.name,
+        sweep.rows,
+        meta["backend"].as_str().unwrap_or("?"),
+        meta["adapter"].as_str().unwrap_or("?"),
+        meta["precision"].as_str().unwrap_or("?"),
+        meta["dt"],
+        match plan.fit.model {
+            crate::rsm::ModelChoice::Auto => "auto".to_string(),
+            crate::rsm::ModelChoice::Order(o) => o.name().to_string(),
+        },
+        plan.fit
+            .reduce
+            .map(|a| format!(", reduced by backward elimination at α = {a}"))
+            .unwrap_or_default()
+    );
+    let failed: Vec<&str> = fits
+        .iter()
+        .filter(|f| f.surface().is_none())
+        .map(|f| names[f.response].as_str())
+        .collect();
+    if !failed.is_empty() {
+        out.push_str(&format!(
+            "No surface for {} (see anova.md).\n",
+            failed.join(", ")
+        ));
+    }
+    out.push_str("\n## Objectives\n\n");
+    for o in &plan.objectives {
+        out.push_str(&format!("- **{}**: {}\n", o.name, describe(o)));
+    }
+    out.push_str("\n## Strategies\n\n");
+    let mut head = vec!["strategy".to_string(), "status".into()];
+    head.extend(factor_names(plan));
+    head.extend([
+        "value (surface)".into(),
+        "value (simulated)".into(),
+        "search".into(),
+    ]);
+    out.push_str(&row(&head));
+    out.push_str(&row(&vec!["---".to_string(); head.len()]));
+    for s in strategies {
+        let mut cells = vec![s.name.clone(), s.status().to_string()];
+        cells.extend(s.x.iter().map(|v| sig(*v, DIGITS)));
+        cells.extend([
+            opt(s.predicted_value),
+            opt(s.simulated_value),
+            search_line(s),
+        ]);
+        out.push_str(&row(&cells));
+    }
+    out.push_str("\n## Objective values\n\nEvery objective at every strategy, on the surfaces and simulated (the optimised one in bold).\n\n");
+    let mut head = vec!["strategy".to_string()];
+    for o in &plan.objectives {
+        head.extend([
+            format!("{} (surface)", o.name),
+            format!("{} (simulated)", o.name),
+        ]);
+    }
+    out.push_str(&row(&head));
+    out.push_str(&row(&vec!["---".to_string(); head.len()]));
+    for s in strategies {
+        let mut cells = vec![s.name.clone()];
+        for o in &plan.objectives {
+            let (p, y) = s.values(o);
+            let mark = |v: String| {
+                if o.name == s.name {
+                    format!("**{v}**")
+                } else {
+                    v
+                }
+            };
+            cells.extend([mark(opt(p)), mark(opt(y))]);
+        }
+        out.push_str(&row(&cells));
+    }
+    out.push_str("\n## Simulated responses\n\nEach strategy simulated, and its change against the baseline.\n\n");
+    out.push_str(&comparison(plan, strategies, &|s, r| s.simulated(r)));
+    out.push_str("\n## Responses on the surfaces\n\nThe fitted surfaces' predictions at the same strategies.\n\n");
+    out.push_str(&comparison(plan, strategies, &|s, r| s.predicted(r)));
+    out.push_str("\n## Surface against simulation\n\n");
+    out.push_str(&row(&[
+        "strategy".into(),
+        "response".into(),
+        "surface".into(),
+        "simulated".into(),
+        "gap".into(),
+        "gap %".into(),
+    ]));
+    out.push_str(&row(&vec!["---".to_string(); 6]));
+    for s in strategies {
+        for &r in &plan.responses {
+            let (p, y) = (s.predicted(r), s.simulated(r));
+            let (g, gp) = gap(p, y);
+            out.push_str(&row(&[
+                s.name.clone(),
+                names[r].clone(),
+                opt(p),
+                opt(y),
+                opt(g),
+                gp.map(|v| format!("{v:+.2} %"))
+                    .unwrap_or_else(|| "—".into()),
+            ]));
+        }
+    }
+    out
+}
+
+/// The Pareto CSV: point, epsilon, status, factors, both responses on the
+/// surfaces and simulated.
+pub fn pareto_csv(plan: &SweepPlan, r: [usize; 2], points: &[(Point, Option<Strategy>)]) -> String {
+    let names = response_names();
+    let (a, b) = (&names[r[0]], &names[r[1]]);
+    let mut out = format!(
+        "point,epsilon,status,{},{a},{b},simulated_status,simulated.{a},simulated.{b}\n",
+        factor_names(plan).join(",")
+    );
+    for (k, (p, s)) in points.iter().enumerate() {
+        let eps = csv_opt(p.epsilon);
+        match (&p.solution, s) {
+            (Solution::Optimum(_), Some(s)) => out.push_str(&format!(
+                "{k},{eps},optimum,{},{},{},{},{},{}\n",
+                s.x.iter()
+                    .map(|v| fmt_float(*v))
+                    .collect::<Vec<_>>()
+                    .join(","),
+                csv_opt(s.predicted(r[0])),
+                csv_opt(s.predicted(r[1])),
+                sim_status(s),
+                csv_opt(s.simulated(r[0])),
+                csv_opt(s.simulated(r[1])),
+            )),
+            _ => out.push_str(&format!(
+                "{k},{eps},infeasible,{},,,,,\n",
+                vec![""; plan.factors.len()].join(",")
+            )),
+        }
+    }
+    out
+}

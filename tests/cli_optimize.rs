@@ -1,0 +1,350 @@
+//! `shiftsweep run` and `shiftsweep optimize` as a user runs them: the paper
+//! pipelines write every file and the report agrees with the CSVs; the
+//! optimum on the simulator is never worse than the surface's; constraints
+//! hold; the Pareto front trades one response for the other; bad input
+//! exits 2 and writes nothing.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+mod common;
+use common::{shiftsweep, stderr};
+
+fn root(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// optimum.csv as (strategy, source) → column → cell.
+fn optimum_csv(path: &Path) -> HashMap<(String, String), HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            let m: HashMap<String, String> = head
+                .iter()
+                .cloned()
+                .zip(rec.iter().map(String::from))
+                .collect();
+            ((m["strategy"].clone(), m["source"].clone()), m)
+        })
+        .collect()
+}
+
+/// The rows of the Markdown table under `## {section}`: first cell → cells.
+fn md_table(md: &str, section: &str) -> (Vec<String>, HashMap<String, Vec<String>>) {
+    let start = md.find(&format!("## {section}\n")).expect(section);
+    let rows: Vec<Vec<String>> = md[start..]
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .collect();
+    let head = rows[0].clone();
+    let body = rows[2..]
+        .iter()
+        .map(|r| (r[0].clone(), r[1..].to_vec()))
+        .collect();
+    (head, body)
+}
+
+/// A report cell (6 significant digits) against a CSV cell (round trip).
+fn agrees(cell: &str, csv: &str, what: &str) {
+    let (a, b): (f64, f64) = (cell.parse().expect(what), csv.parse().expect(what));
+    assert!(
+        (a - b).abs() <= 5e-6 * b.abs().max(1e-300),
+        "{what}: report {cell}, CSV {csv}"
+    );
+}
+
+fn check_pipeline(dir: &Path, objectives: &[&str]) {
+    for f in [
+        "results.csv",
+        "results.csv.meta.json",
+        "fits.json",
+        "anova.md",
+        "optimum.csv",
+        "report.md",
+    ] {
+        assert!(dir.join(f).is_file(), "{}: {f} missing", dir.display());
+    }
+    let rows = optimum_csv(&dir.join("optimum.csv"));
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    let fits: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("fits.json")).unwrap()).unwrap();
+    let anova = std::fs::read_to_string(dir.join("anova.md")).unwrap();
+    for f in fits["fits"].as_array().unwrap() {
+        let name = f["response"].as_str().unwrap();
+        assert!(anova.contains(&format!("## {name}\n")), "{name}");
+        assert!(f.get("terms").is_some() || f.get("error").is_some());
+    }
+    // Every response cell of both comparison tables is the CSV's number.
+    for (section, source) in [
+        ("Simulated responses", "simulation"),
+        ("Responses on the surfaces", "surface"),
+    ] {
+        let (head, body) = md_table(&md, section);
+        for strategy in std::iter::once("baseline").chain(objectives.iter().copied()) {
+            let csv = &rows[&(strategy.to_string(), source.to_string())];
+            let cells = &body[strategy];
+            for (h, cell) in head[1..].iter().zip(cells) {
+                let column = h.split(" (").next().unwrap();
+                agrees(
+                    cell,
+                    &csv[column],
+                    &format!("{section} {strategy} {column}"),
+                );
+            }
+        }
+    }
+    // The strategies table: factors and both objective values.
+    let (head, body) = md_table(&md, "Strategies");
+    for strategy in objectives {
+        let csv_sur = &rows[&(strategy.to_string(), "surface".to_string())];
+        let csv_sim = &rows[&(strategy.to_string(), "simulation".to_string())];
+        let cells = &body[*strategy];
+        assert_eq!(cells[0], "optimum");
+        for (h, cell) in head[1..].iter().zip(cells) {
+            if h == "value (surface)" {
+                agrees(cell, &csv_sur["value"], "surface value");
+            } else if h == "value (simulated)" {
+                agrees(cell, &csv_sim["value"], "simulated value");
+            } else if csv_sur.contains_key(h) && h != "status" {
+                agrees(cell, &csv_sur[h], h);
+            }
+        }
+        assert_eq!(csv_sim["status"], "ok");
+    }
+}
+
+#[test]
+fn run_without_a_spec_runs_both_paper_pipelines() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = shiftsweep(&["run", "--out-dir", s(dir.path()), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    check_pipeline(&dir.path().join("paper-upshift-bbd"), &["Ha", "Hb"]);
+    check_pipeline(&dir.path().join("paper-downshift-bbd"), &["La", "Lb"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    for name in ["Ha", "Hb", "La", "Lb"] {
+        assert!(out.contains(&format!(" {name} ")), "{out}");
+    }
+}
+
+fn upshift_data(dir: &Path) -> PathBuf {
+    let spec = root("sweeps/paper-upshift-bbd.toml");
+    let o = shiftsweep(&["run", s(&spec), "--out-dir", s(dir), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    dir.join("results.csv")
+}
+
+fn optimize_json(spec: &Path, args: &[&str]) -> Value {
+    let mut all = vec!["optimize", s(spec)];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let o = shiftsweep(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn the_simulator_optimum_is_never_worse_than_the_surfaces() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = upshift_data(dir.path());
+    let spec = root("sweeps/paper-upshift-bbd.toml");
+    let sur = optimize_json(&spec, &["--data", s(&data), "--objective", "Ha"]);
+    for key in [
+        "objective",
+        "on",
+        "x",
+        "value",
+        "predicted",
+        "simulated",
+        "status",
+        "gap",
+    ] {
+        assert!(sur.get(key).is_some(), "{key}");
+    }
+    assert_eq!(sur["on"], "surrogate");
+    assert_eq!(sur["status"], "optimum");
+    assert_eq!(sur["simulated_status"], "ok");
+    // The surface optimum is what `run` reported (the same fit, the same
+    // deterministic multi-start).
+    let rows = optimum_csv(&dir.path().join("optimum.csv"));
+    agrees(
+        &sur["value"].to_string(),
+        &rows[&("Ha".into(), "surface".into())]["value"],
+        "Ha value",
+    );
+    let sim = optimize_json(
+        &spec,
+        &["--data", s(&data), "--objective", "Ha", "--on", "simulator"],
+    );
+    assert_eq!(sim["on"], "simulator");
+    assert_eq!(sim["status"], "optimum");
+    // The surface's optimum is one of the search's starts, simulated on the
+    // same backend: the search can only improve on it.
+    let (a, b) = (
+        sim["value"].as_f64().unwrap(),
+        sur["simulated_value"].as_f64().unwrap(),
+    );
+    assert!(a <= b, "simulator {a} vs surface optimum simulated {b}");
+    assert!(sim["search"]["runs"].as_u64().unwrap() > 125);
+    for (f, (lo, hi)) in ["tha", "thb", "thc"]
+        .iter()
+        .zip([(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)])
+    {
+        let v = sim["x"][f].as_f64().unwrap();
+        assert!((lo..=hi).contains(&v), "{f} = {v}");
+    }
+}
+
+fn spec_with(dir: &Path, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(root("sweeps/paper-upshift-bbd.toml")).unwrap();
+    let path = dir.join("spec.toml");
+    std::fs::write(&path, format!("{text}\n{extra}")).unwrap();
+    path
+}
+
+#[test]
+fn constraints_hold_at_the_optimum_and_infeasible_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = upshift_data(dir.path());
+    let spec = spec_with(
+        dir.path(),
+        r#"
+[[objective]]
+name = "calm"
+minimize = [{ response = "up.friction_torque.overshoot", scale = 831.0 }]
+constraints = ["thb <= tha - 4.5", "up.engine_speed.overshoot <= 160"]
+
+[[objective]]
+name = "impossible"
+minimize = [{ response = "up.friction_torque.overshoot", scale = 831.0 }]
+constraints = ["up.engine_speed.overshoot <= 1"]
+
+[[objective]]
+name = "desired"
+desirability = [
+    { response = "up.friction_torque.overshoot", goal = "minimize", low = 380.0, high = 420.0 },
+    { response = "up.engine_speed.overshoot", goal = "target", target = 160.0, low = 140.0, high = 190.0, importance = 5 },
+]
+"#,
+    );
+    let v = optimize_json(&spec, &["--data", s(&data), "--objective", "calm"]);
+    assert_eq!(v["status"], "optimum");
+    let (tha, thb) = (
+        v["x"]["tha"].as_f64().unwrap(),
+        v["x"]["thb"].as_f64().unwrap(),
+    );
+    assert!(thb <= tha - 4.5 + 1e-6, "{tha} {thb}");
+    let e = v["predicted"]["up.engine_speed.overshoot"]
+        .as_f64()
+        .unwrap();
+    assert!(e <= 160.0 + 1e-6, "{e}");
+    let v = optimize_json(&spec, &["--data", s(&data), "--objective", "impossible"]);
+    assert_eq!(v["status"], "infeasible");
+    // Relative to the constraint's magnitude: ΔΩe ≈ 150 against a bound of 1.
+    assert!(v["search"]["least_violation"].as_f64().unwrap() > 0.5);
+    let v = optimize_json(&spec, &["--data", s(&data), "--objective", "desired"]);
+    assert_eq!(v["sense"], "maximize");
+    let d = v["value"].as_f64().unwrap();
+    assert!(d > 0.0 && d <= 1.0, "{d}");
+}
+
+#[test]
+fn the_pareto_front_trades_one_response_for_the_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = upshift_data(dir.path());
+    let spec = root("sweeps/paper-upshift-bbd.toml");
+    let (a, b) = ("up.engine_speed.overshoot", "up.rotor_speed.peak_rate");
+    let o = shiftsweep(&[
+        "optimize",
+        s(&spec),
+        "--data",
+        s(&data),
+        "--pareto",
+        &format!("{a},{b}"),
+        "--points",
+        "9",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut r = csv::Reader::from_reader(o.stdout.as_slice());
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let col = |n: &str| head.iter().position(|h| h == n).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 9);
+    let num = |row: &csv::StringRecord, c: &str| -> f64 { row[col(c)].parse().unwrap() };
+    for w in rows.windows(2) {
+        assert_eq!(&w[1][col("status")], "optimum");
+        // Along the front r₂'s bound loosens and r₁ can only fall.
+        assert!(num(&w[1], b) >= num(&w[0], b) - 1e-6);
+        assert!(num(&w[1], a) <= num(&w[0], a) + 1e-6 * num(&w[0], a));
+    }
+    assert!(num(&rows[8], a) < num(&rows[0], a));
+    assert_eq!(&rows[0][col("simulated_status")], "ok");
+}
+
+#[test]
+fn bad_objectives_exit_2_and_name_the_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = root("sweeps/paper-upshift-bbd.toml");
+    let o = shiftsweep(&["optimize", s(&spec), "--objective", "Hc", "--data", "x.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no [[objective]] `Hc` (defined: Ha, Hb)"),
+        "{}",
+        stderr(&o)
+    );
+    let o = shiftsweep(&["optimize", s(&spec), "--objective", "Ha"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--data"), "{}", stderr(&o));
+    for (extra, says) in [
+        (
+            "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.lock_time\", scal = 1.0 }]\n",
+            "unknown field `scal`",
+        ),
+        (
+            "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.thrust.overshoot\", scale = 1.0 }]\n",
+            "minimize[0]: `up.thrust.overshoot` is not among the sweep's `responses`",
+        ),
+        (
+            "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.lock_time\", scale = 1.0 }]\nconstraints = [\"thd <= 3\"]\n",
+            "constraints[0] `thd <= 3`",
+        ),
+        (
+            "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.lock_time\", scale = -1.0 }]\n",
+            "`scale` = -1 must be a positive number",
+        ),
+    ] {
+        let bad = spec_with(dir.path(), extra);
+        let out = dir.path().join("out");
+        let o = shiftsweep(&["run", s(&bad), "--out-dir", s(&out), "--quiet"]);
+        assert_eq!(o.status.code(), Some(2), "{extra}");
+        let e = stderr(&o);
+        assert!(e.contains("spec.toml") && e.contains(says), "{e}");
+        assert!(!out.exists(), "nothing is written for bad input");
+    }
+    let text = std::fs::read_to_string(&spec)
+        .unwrap()
+        .replace("thc = 9.0\n", "");
+    let bad = dir.path().join("nobase.toml");
+    std::fs::write(&bad, text).unwrap();
+    let o = shiftsweep(&["run", s(&bad), "--out-dir", s(&dir.path().join("o2"))]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("[baseline]: no value for factor `thc`"),
+        "{}",
+        stderr(&o)
+    );
+}
