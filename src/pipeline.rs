@@ -63,6 +63,8 @@ pub struct Strategy {
     pub predicted_value: Option<f64>,
     pub simulated: Option<Outcome>,
     pub simulated_value: Option<f64>,
+    /// Whether the simulation meets the objective's response constraints.
+    pub simulated_feasible: Option<bool>,
 }
 
 impl Strategy {
@@ -86,8 +88,9 @@ impl Strategy {
         self.simulated.as_ref().and_then(|o| o.responses[response])
     }
 
-    /// An objective's value here: on the surfaces (when every response it
-    /// uses has one) and simulated (when the run is ok and feasible).
+    /// An objective's value here, its constraints aside: on the surfaces
+    /// (when every response it uses has one) and simulated (when the run is
+    /// ok); see [`Strategy::feasible`].
     pub fn values(&self, o: &Objective) -> (Option<f64>, Option<f64>) {
         let used = o.responses();
         let predicted = used
@@ -97,9 +100,17 @@ impl Strategy {
         let simulated = self
             .simulated
             .as_ref()
-            .and_then(|r| simulator::cost(o, &self.x, r))
+            .and_then(|r| simulator::unconstrained_cost(o, r))
             .map(|c| o.value(c));
         (predicted, simulated)
+    }
+
+    /// Whether the simulation meets the objective's response constraints
+    /// (None without a simulation).
+    pub fn feasible(&self, o: &Objective) -> Option<bool> {
+        self.simulated
+            .as_ref()
+            .map(|r| simulator::feasible(o, &self.x, r))
     }
 }
 
@@ -136,9 +147,11 @@ fn assess(
         predicted_value: None,
         simulated: outcome,
         simulated_value: None,
+        simulated_feasible: None,
     };
     if let Some(o) = objective {
         (s.predicted_value, s.simulated_value) = s.values(o);
+        s.simulated_feasible = s.feasible(o);
     }
     s
 }

@@ -133,10 +133,13 @@ fn run_without_a_spec_runs_both_paper_pipelines() {
     let dir = tempfile::tempdir().unwrap();
     let o = shiftsweep(&["run", "--out-dir", s(dir.path()), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    check_pipeline(&dir.path().join("paper-upshift-bbd"), &["Ha", "Hb"]);
+    check_pipeline(
+        &dir.path().join("paper-upshift-bbd"),
+        &["Ha", "Hb", "Ha-lift"],
+    );
     check_pipeline(&dir.path().join("paper-downshift-bbd"), &["La", "Lb"]);
     let out = String::from_utf8_lossy(&o.stdout);
-    for name in ["Ha", "Hb", "La", "Lb"] {
+    for name in ["Ha", "Hb", "Ha-lift", "La", "Lb"] {
         assert!(out.contains(&format!(" {name} ")), "{out}");
     }
 }
@@ -302,7 +305,7 @@ fn bad_objectives_exit_2_and_name_the_file_and_key() {
     let o = shiftsweep(&["optimize", s(&spec), "--objective", "Hc", "--data", "x.csv"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("no [[objective]] `Hc` (defined: Ha, Hb)"),
+        stderr(&o).contains("no [[objective]] `Hc` (defined: Ha, Hb, Ha-lift)"),
         "{}",
         stderr(&o)
     );
@@ -315,8 +318,8 @@ fn bad_objectives_exit_2_and_name_the_file_and_key() {
             "unknown field `scal`",
         ),
         (
-            "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.thrust.overshoot\", scale = 1.0 }]\n",
-            "minimize[0]: `up.thrust.overshoot` is not among the sweep's `responses`",
+            "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.pressure.peak_to_peak\", scale = 1.0 }]\n",
+            "minimize[0]: `up.pressure.peak_to_peak` is not among the sweep's `responses`",
         ),
         (
             "[[objective]]\nname = \"x\"\nminimize = [{ response = \"up.lock_time\", scale = 1.0 }]\nconstraints = [\"thd <= 3\"]\n",

@@ -153,3 +153,58 @@ fn the_ha_optimum_moves_with_the_clutch_torque_normaliser() {
         }
     }
 }
+
+/// The shipped sweeps' normalisers are this model's steady values in the
+/// gear each shift ends in (docs/OBJECTIVES.md): high gear at t = 35 s,
+/// after the upshift, low gear at the end of the run. The files print four
+/// or five significant digits: 2e-4 relative.
+#[test]
+fn the_paper_normalisers_are_the_models_steady_values() {
+    use shiftsweep::integrate::{self, Method, Precision};
+    use shiftsweep::model::{Model, rhs::sig};
+    use shiftsweep::sweep::SweepPlan;
+    let m = Model::default();
+    let k_high = (35.0 / m.params.dt).round() as usize;
+    let (mut high, mut low) = ([0.0; sig::N], [0.0; sig::N]);
+    integrate::simulate(&m, Method::Rk4(Precision::F64), &mut |k, s| {
+        if k == k_high {
+            high = *s;
+        }
+        low = *s;
+    });
+    let rate = (m.derived.high.omega - m.derived.low.omega) / m.params.up_pit_duration;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+    let expect = |window: &str, steady: &[f64; sig::N], name: &str| -> f64 {
+        match name.strip_prefix(window).unwrap() {
+            "engine_speed.overshoot" => m.params.speed_rated,
+            "rotor_speed.peak_rate" => rate,
+            "friction_torque.overshoot" => steady[sig::FRICTION_TORQUE],
+            "owc_torque.overshoot" => steady[sig::OWC_TORQUE],
+            "input_torque.overshoot" => steady[sig::INPUT_TORQUE],
+            "output_torque.overshoot" => steady[sig::OUTPUT_TORQUE],
+            other => panic!("no normaliser for {other}"),
+        }
+    };
+    let names = shiftsweep::metrics::response_names();
+    for (file, window, steady) in [
+        ("paper-upshift-bbd.toml", "up.", &high),
+        ("paper-downshift-bbd.toml", "down.", &low),
+    ] {
+        let plan = SweepPlan::load(&root.join(file)).unwrap();
+        for o in &plan.objectives {
+            let Goal::Minimize(terms) = &o.goal else {
+                panic!("{}: a weighted sum", o.name)
+            };
+            for t in terms {
+                let name = &names[t.response];
+                let want = expect(window, steady, name);
+                assert!(
+                    (t.scale - want).abs() <= 2e-4 * want,
+                    "{file} {} {name}: scale {} vs steady {want}",
+                    o.name,
+                    t.scale
+                );
+            }
+        }
+    }
+}

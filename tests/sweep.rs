@@ -450,10 +450,20 @@ fn shipped_sweeps_are_valid() {
     let up = SweepPlan::load(&root.join("paper-upshift-bbd.toml")).unwrap();
     assert_eq!(up.runs(), 17);
     assert_eq!(up.points[1], vec![15.0, 12.5, 12.0]);
-    assert_eq!(up.responses.len(), 7);
+    assert_eq!(up.responses.len(), 8);
+    let names = |p: &SweepPlan| {
+        p.objectives
+            .iter()
+            .map(|o| o.name.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(names(&up), ["Ha", "Hb", "Ha-lift"]);
+    assert_eq!(up.baseline, Some(vec![15.0, 12.0, 9.0]));
     let down = SweepPlan::load(&root.join("paper-downshift-bbd.toml")).unwrap();
     assert_eq!(down.runs(), 17);
     assert_eq!(down.points[0], vec![48.0, 40.5, 42.0]);
+    assert_eq!(names(&down), ["La", "Lb"]);
+    assert_eq!(down.baseline, Some(vec![45.0, 42.0, 42.0]));
     for grid in ["upshift-grid.toml", "downshift-grid.toml"] {
         let g = SweepPlan::load(&root.join(grid)).unwrap();
         assert_eq!(g.runs(), 32 * 32 * 32, "{grid}");

@@ -52,21 +52,35 @@ impl Simulator<'_> {
     }
 }
 
-/// The objective's cost of one run: `None` unless the run is `ok`, every
-/// response it uses exists and every response constraint holds.
-pub fn cost(objective: &Objective, x: &[f64], o: &Outcome) -> Option<f64> {
-    if o.status != Status::Ok {
+/// The objective's cost of one run, constraints aside: `None` unless the
+/// run is `ok` and every response it uses exists.
+pub fn unconstrained_cost(objective: &Objective, o: &Outcome) -> Option<f64> {
+    if o.status != Status::Ok
+        || objective
+            .responses()
+            .iter()
+            .any(|&k| o.responses[k].is_none())
+    {
         return None;
     }
-    let used = objective.responses();
-    if used.iter().any(|&k| o.responses[k].is_none()) {
-        return None;
-    }
-    let r = |k: usize| o.responses[k].expect("checked");
-    let feasible = objective
+    Some(objective.cost(&|k| o.responses[k].expect("checked")))
+}
+
+/// Whether a run meets every response constraint (within FEASIBILITY
+/// relative to the bound); linear ones hold by construction of the point.
+pub fn feasible(objective: &Objective, x: &[f64], o: &Outcome) -> bool {
+    objective
         .constraints
         .iter()
         .filter(|c| !c.is_linear())
-        .all(|c| c.excess(x, &r) <= FEASIBILITY * c.bound.abs().max(1.0));
-    feasible.then(|| objective.cost(&r))
+        .all(|c| {
+            let r = |k: usize| o.responses[k].unwrap_or(f64::NAN);
+            // NaN (a missing response) fails the comparison: infeasible.
+            c.excess(x, &r) <= FEASIBILITY * c.bound.abs().max(1.0)
+        })
+}
+
+/// The cost the search sees: the unconstrained cost of a feasible run.
+pub fn cost(objective: &Objective, x: &[f64], o: &Outcome) -> Option<f64> {
+    unconstrained_cost(objective, o).filter(|_| feasible(objective, x, o))
 }

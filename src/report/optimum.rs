@@ -126,10 +126,15 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         .collect();
     out.push_str(&format!("Optimum: {}\n", x.join(", ")));
     out.push_str(&format!(
-        "Value: {} on the surfaces, {} simulated ({})\n\n",
+        "Value: {} on the surfaces, {} simulated ({}{})\n\n",
         opt(s.predicted_value),
         opt(s.simulated_value),
-        sim_status(s)
+        sim_status(s),
+        if s.simulated_feasible == Some(false) {
+            ", violates a response constraint"
+        } else {
+            ""
+        }
     ));
     let names = response_names();
     let w = responses.iter().map(|&r| names[r].len()).max().unwrap_or(8);
@@ -194,6 +199,7 @@ pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         "value": value,
         "predicted_value": s.predicted_value,
         "simulated_value": s.simulated_value,
+        "simulated_feasible": s.simulated_feasible,
         "predicted": by_name(responses.iter().map(|&r| (r, s.predicted(r)))),
         "simulated": by_name(responses.iter().map(|&r| (r, s.simulated(r)))),
         "simulated_status": sim_status(s),
@@ -393,7 +399,7 @@ pub fn markdown(
         ]);
         out.push_str(&row(&cells));
     }
-    out.push_str("\n## Objective values\n\nEvery objective at every strategy, on the surfaces and simulated (the optimised one in bold).\n\n");
+    out.push_str("\n## Objective values\n\nEvery objective at every strategy, on the surfaces and simulated (the optimised one in bold; a simulation that breaks the objective's response constraints is marked).\n\n");
     let mut head = vec!["strategy".to_string()];
     for o in &plan.objectives {
         head.extend([
@@ -414,7 +420,11 @@ pub fn markdown(
                     v
                 }
             };
-            cells.extend([mark(opt(p)), mark(opt(y))]);
+            let sim = match s.feasible(o) {
+                Some(false) => format!("{} (violates a constraint)", opt(y)),
+                _ => opt(y),
+            };
+            cells.extend([mark(opt(p)), mark(sim)]);
         }
         out.push_str(&row(&cells));
     }
