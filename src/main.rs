@@ -537,18 +537,28 @@ fn run_job(args: &RunArgs) -> Result<(), Failure> {
                 .zip(&s.x)
                 .map(|(f, v)| format!("{} = {}", f.name, report::sig(*v, 6)))
                 .collect();
+            // Every objective's simulated value at this strategy (the
+            // surface values are in report.md).
+            let values: Vec<String> = plan
+                .objectives
+                .iter()
+                .map(|o| {
+                    let v = s.values(o).1.map(|v| report::sig(v, 6));
+                    let mark = if s.feasible(o) == Some(false) {
+                        " (violates a constraint)"
+                    } else {
+                        ""
+                    };
+                    format!("{} {}{mark}", o.name, v.unwrap_or_else(|| "—".into()))
+                })
+                .collect();
             println!(
-                "{}: {:<10} {:<10} {}  value {} (surface), {} (simulated)",
+                "{}: {:<10} {:<10} {}  simulated: {}",
                 plan.name,
                 s.name,
                 s.status(),
                 x.join(", "),
-                s.predicted_value
-                    .map(|v| report::sig(v, 6))
-                    .unwrap_or("—".into()),
-                s.simulated_value
-                    .map(|v| report::sig(v, 6))
-                    .unwrap_or("—".into()),
+                values.join(", ")
             );
         }
         if !args.quiet {
