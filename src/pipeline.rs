@@ -178,7 +178,7 @@ pub fn optimize(
     let no_surface = |k: usize| ObjectiveError {
         objective: objective.name.clone(),
         message: format!(
-            "`{}` has no response surface (its fit failed; see `shiftsweep fit`)",
+            "`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)",
             response_names()[k]
         ),
     };
@@ -315,6 +315,17 @@ pub fn run(
     let results = dir.join("results.csv");
     let sweep = sweep_run::run(plan, backend, opts, &results)?;
     let fits = fit_all(plan, &results)?;
+    let mut files = vec![results.clone(), sweep_run::sidecar(&results, ".meta.json")];
+    let mut write = |name: &str, text: String| -> Result<(), PipelineError> {
+        let path = dir.join(name);
+        AtomicFile::write(&path, text.as_bytes()).map_err(io(&path))?;
+        files.push(path);
+        Ok(())
+    };
+    // The fits first: an objective that cannot be optimised (a failed fit)
+    // stops the job with the analysis that explains it already on disk.
+    write("fits.json", report::optimum::fits_json(plan, &fits))?;
+    write("anova.md", report::optimum::anova_md(plan, &fits))?;
     let surfaces = Surfaces::of(&fits);
     let sim = Simulator { plan, backend };
     let mut strategies: Vec<Strategy> = baseline(plan, &surfaces, &sim).into_iter().collect();
@@ -328,21 +339,11 @@ pub fn run(
             pattern::Settings::default(),
         )?);
     }
-    let mut files = vec![results.clone(), sweep_run::sidecar(&results, ".meta.json")];
-    let outputs = [
-        ("fits.json", report::optimum::fits_json(plan, &fits)),
-        ("anova.md", report::optimum::anova_md(plan, &fits)),
-        ("optimum.csv", report::optimum::csv(plan, &strategies)),
-        (
-            "report.md",
-            report::optimum::markdown(plan, &fits, &strategies, &sweep),
-        ),
-    ];
-    for (name, text) in outputs {
-        let path = dir.join(name);
-        AtomicFile::write(&path, text.as_bytes()).map_err(io(&path))?;
-        files.push(path);
-    }
+    write("optimum.csv", report::optimum::csv(plan, &strategies))?;
+    write(
+        "report.md",
+        report::optimum::markdown(plan, &fits, &strategies, &sweep),
+    )?;
     Ok(Written {
         files,
         sweep,

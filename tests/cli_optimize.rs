@@ -338,6 +338,23 @@ fn bad_objectives_exit_2_and_name_the_file_and_key() {
         assert!(e.contains("spec.toml") && e.contains(says), "{e}");
         assert!(!out.exists(), "nothing is written for bad input");
     }
+    // A cubic has 20 terms, more than the 17 runs: the job stops at the
+    // first objective, with the analysis that says why already written.
+    let text = std::fs::read_to_string(&spec)
+        .unwrap()
+        .replace("model = \"quadratic\"", "model = \"cubic\"");
+    let cubic = dir.path().join("cubic.toml");
+    std::fs::write(&cubic, text).unwrap();
+    let out = dir.path().join("cubic");
+    let o = shiftsweep(&["run", s(&cubic), "--out-dir", s(&out), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("objective `Ha`"), "{}", stderr(&o));
+    let anova = std::fs::read_to_string(out.join("anova.md")).unwrap();
+    assert!(
+        anova.contains("No surface: 17 usable rows cannot fit the 20 terms"),
+        "{anova}"
+    );
+    assert!(!out.join("report.md").exists());
     let text = std::fs::read_to_string(&spec)
         .unwrap()
         .replace("thc = 9.0\n", "");
