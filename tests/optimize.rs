@@ -54,28 +54,20 @@ fn interior_and_bound_optima_of_a_convex_quadratic() {
 fn linear_constraints_active_and_inactive() {
     let f = |x: &[f64]| (x[0] - 1.0).powi(2) + (x[1] - 1.0).powi(2);
     let bounds = vec![(-3.0, 3.0), (-3.0, 3.0)];
+    // x + y ≤ b.
+    let sum_at_most = |b: f64| Problem {
+        objective: &f,
+        bounds: bounds.clone(),
+        linear: vec![Linear {
+            a: vec![1.0, 1.0],
+            b,
+        }],
+        nonlinear: vec![],
+    };
     // Active: x + y ≤ 1 → the projection (0.5, 0.5).
-    let active = Problem {
-        objective: &f,
-        bounds: bounds.clone(),
-        linear: vec![Linear {
-            a: vec![1.0, 1.0],
-            b: 1.0,
-        }],
-        nonlinear: vec![],
-    };
-    close(&optimum(&active, 1).0, &[0.5, 0.5]);
+    close(&optimum(&sum_at_most(1.0), 1).0, &[0.5, 0.5]);
     // Inactive: x + y ≤ 5 → the free minimum (1, 1).
-    let inactive = Problem {
-        objective: &f,
-        bounds: bounds.clone(),
-        linear: vec![Linear {
-            a: vec![1.0, 1.0],
-            b: 5.0,
-        }],
-        nonlinear: vec![],
-    };
-    close(&optimum(&inactive, 1).0, &[1.0, 1.0]);
+    close(&optimum(&sum_at_most(5.0), 1).0, &[1.0, 1.0]);
     // The seed's kind of ordering constraint, thb ≤ tha − 2, in actual units.
     let g = |x: &[f64]| (x[0] - 15.0).powi(2) + (x[1] - 14.0).powi(2);
     let order = Problem {
