@@ -6,6 +6,8 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod backend;
+pub mod bench;
+pub mod gpu;
 pub mod integrate;
 pub mod metrics;
 pub mod model;
@@ -15,3 +17,4 @@ pub mod report;
 pub mod rsm;
 pub mod suggest;
 pub mod sweep;
+pub mod validate;

@@ -9,6 +9,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use shiftsweep::backend::{Backend, CpuLockstep};
+use shiftsweep::gpu::{ADAPTER_ENV, AdapterError, GpuError, GpuLockstep, Request};
 use shiftsweep::integrate::{self, Method, Precision, reference};
 use shiftsweep::metrics::{catalogue, response_index};
 use shiftsweep::model::{Bound, Model, Params, SCALAR_KEYS, WINDOW_KEYS};
@@ -21,6 +22,7 @@ use shiftsweep::rsm::{self, ModelChoice, data::Data, terms::Order};
 use shiftsweep::sweep::SweepPlan;
 use shiftsweep::sweep::merge::{self, MergeError};
 use shiftsweep::sweep::run::{self as sweep_run, RunError, Shard};
+use shiftsweep::{bench, validate};
 
 #[derive(Parser)]
 #[command(
@@ -49,16 +51,76 @@ enum Command {
     /// The main job: sweep, fit every response, optimise every objective,
     /// report (results.csv, fits.json, anova.md, optimum.csv, report.md).
     Run(RunArgs),
+    /// Checks a backend against the f64 reference integrator on points spread
+    /// over a sweep; exits 1 if any response exceeds its tolerance.
+    Validate(ValidateArgs),
+    /// Throughput of the GPU and CPU backends on one plan: runs/s and RK4 steps/s.
+    Bench(BenchArgs),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(clap::Args)]
+struct ValidateArgs {
+    /// The sweep file (TOML).
+    spec: PathBuf,
+    #[command(flatten)]
+    device: DeviceArgs,
+    #[arg(long, value_enum, default_value = "f32")]
+    precision: PrecisionArg,
+    /// Points of the sweep to check, spread evenly over its runs.
+    #[arg(long, default_value_t = 32, value_name = "N")]
+    samples: usize,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum BenchBackend {
+    /// The GPU (any adapter, software ones too) where there is one, and the CPU.
+    All,
+    Cpu,
+    Gpu,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// The sweep whose factor ranges the runs are drawn from; the shipped
+    /// upshift grid if none.
+    spec: Option<PathBuf>,
+    /// Runs per backend, drawn uniformly over the factor ranges.
+    #[arg(long, default_value_t = 4096, value_name = "N")]
+    runs: usize,
+    #[arg(long, value_enum, default_value = "all")]
+    backend: BenchBackend,
+    /// The GPU adapter whose name contains NAME; also SHIFTSWEEP_ADAPTER.
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
+    #[arg(long, value_enum, default_value = "f32")]
+    precision: PrecisionArg,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
 enum BackendArg {
-    /// The best available: the CPU lockstep backend.
+    /// A hardware GPU if there is one, else the CPU lockstep backend.
     Auto,
     /// The lockstep integrator on every core (rayon, SIMD lanes).
     Cpu,
+    /// The WGSL kernel on a wgpu adapter; a software one (lavapipe) if no other.
+    Gpu,
+}
+
+/// Where the runs are integrated.
+#[derive(clap::Args)]
+struct DeviceArgs {
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
+    /// The GPU adapter whose name contains NAME (case-insensitive); also
+    /// SHIFTSWEEP_ADAPTER.
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -68,8 +130,8 @@ struct SweepArgs {
     /// The results CSV; its meta file is written beside it (FILE.csv.meta.json).
     #[arg(long, value_name = "FILE.csv")]
     out: PathBuf,
-    #[arg(long, value_enum, default_value = "auto")]
-    backend: BackendArg,
+    #[command(flatten)]
+    device: DeviceArgs,
     #[arg(long, value_enum, default_value = "f32")]
     precision: PrecisionArg,
     /// Only the runs with run % N == K (for job arrays); rejoin with `merge`.
@@ -152,8 +214,8 @@ struct OptimizeArgs {
     #[arg(long, default_value_t = 21, value_name = "N")]
     points: usize,
     /// Where the simulations run.
-    #[arg(long, value_enum, default_value = "auto")]
-    backend: BackendArg,
+    #[command(flatten)]
+    device: DeviceArgs,
     /// Precision of the simulations.
     #[arg(long, value_enum, default_value = "f64")]
     precision: PrecisionArg,
@@ -174,8 +236,8 @@ struct RunArgs {
     spec: Option<PathBuf>,
     #[arg(long, value_name = "DIR")]
     out_dir: PathBuf,
-    #[arg(long, value_enum, default_value = "auto")]
-    backend: BackendArg,
+    #[command(flatten)]
+    device: DeviceArgs,
     #[arg(long, value_enum, default_value = "f32")]
     precision: PrecisionArg,
     /// Continue an interrupted sweep (DIR/results.csv.partial).
@@ -330,13 +392,33 @@ fn simulate(args: &SimulateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The backend a `--backend` flag names.
-fn make_backend(b: BackendArg, p: PrecisionArg) -> Box<dyn Backend> {
-    match b {
-        BackendArg::Auto | BackendArg::Cpu => Box::new(CpuLockstep {
-            precision: precision(p),
-        }),
-    }
+/// The backend `--backend` and `--adapter` name. `auto` falls back to the CPU
+/// (saying why on stderr) unless an adapter was named.
+fn make_backend(d: &DeviceArgs, p: PrecisionArg) -> Result<Box<dyn Backend>, Failure> {
+    let precision = precision(p);
+    let name = d
+        .adapter
+        .clone()
+        .or_else(|| std::env::var(ADAPTER_ENV).ok().filter(|n| !n.is_empty()));
+    let cpu = || Box::new(CpuLockstep { precision });
+    let gpu_failure = |e: GpuError| match e {
+        GpuError::Adapter(AdapterError::NoMatch { .. }) => bad(e),
+        e => Failure::from(anyhow::Error::new(e).context("--backend gpu")),
+    };
+    Ok(match d.backend {
+        BackendArg::Cpu => cpu(),
+        BackendArg::Gpu => Box::new(
+            GpuLockstep::open(Request::Gpu, name.as_deref(), precision).map_err(gpu_failure)?,
+        ),
+        BackendArg::Auto => match GpuLockstep::open(Request::Auto, name.as_deref(), precision) {
+            Ok(g) => Box::new(g),
+            Err(e) if name.is_some() => return Err(gpu_failure(e)),
+            Err(e) => {
+                eprintln!("backend auto: cpu, since {e}");
+                cpu()
+            }
+        },
+    })
 }
 
 fn precision(p: PrecisionArg) -> Precision {
@@ -365,7 +447,7 @@ fn make_out_dir(out: &std::path::Path) -> Result<(), Failure> {
 fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec).map_err(bad)?;
     make_out_dir(&args.out)?;
-    let backend = make_backend(args.backend, args.precision);
+    let backend = make_backend(&args.device, args.precision)?;
     let opts = sweep_run::Options {
         shard: args.shard,
         resume: args.resume,
@@ -479,6 +561,9 @@ fn fit(args: &FitArgs) -> Result<(), Failure> {
 }
 
 /// The shipped paper pipelines, embedded so `run` works from anywhere.
+/// The shipped upshift grid, `bench`'s default plan.
+const UPSHIFT_GRID: &str = include_str!("../sweeps/upshift-grid.toml");
+
 const PAPER: [(&str, &str); 2] = [
     (
         "sweeps/paper-upshift-bbd.toml",
@@ -511,7 +596,7 @@ fn run_job(args: &RunArgs) -> Result<(), Failure> {
             })
             .collect::<Result<_, Failure>>()?,
     };
-    let backend = make_backend(args.backend, args.precision);
+    let backend = make_backend(&args.device, args.precision)?;
     let opts = sweep_run::Options {
         shard: None,
         resume: args.resume,
@@ -616,7 +701,7 @@ fn optimize(args: &OptimizeArgs) -> Result<(), Failure> {
         }
     };
     let surfaces = Surfaces::of(&fits);
-    let backend = make_backend(args.backend, args.precision);
+    let backend = make_backend(&args.device, args.precision)?;
     let sim = Simulator {
         plan: &plan,
         backend: backend.as_ref(),
@@ -692,6 +777,89 @@ fn keys() {
     }
 }
 
+fn validate(args: &ValidateArgs) -> Result<(), Failure> {
+    let plan = SweepPlan::load(&args.spec).map_err(bad)?;
+    if args.samples == 0 {
+        return Err(bad(anyhow::anyhow!("--samples must be at least 1")));
+    }
+    let backend = make_backend(&args.device, args.precision)?;
+    let runs = validate::spread(plan.runs(), args.samples).len();
+    eprintln!(
+        "{}: {runs} runs on {} ({}), {}, and on the f64 reference",
+        plan.name,
+        backend.name(),
+        backend.adapter(),
+        backend.precision().name()
+    );
+    let v = validate::validate(&plan, backend.as_ref(), args.samples, &|_| {});
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!("{}", report::validation_table(&v));
+    }
+    if v.ok() {
+        Ok(())
+    } else {
+        Err(Failure {
+            code: 1,
+            error: anyhow::anyhow!(
+                "{}: the {} backend exceeds the tolerance against the reference",
+                args.spec.display(),
+                backend.name()
+            ),
+        })
+    }
+}
+
+fn bench(args: &BenchArgs) -> Result<(), Failure> {
+    let plan = match &args.spec {
+        Some(path) => SweepPlan::load(path).map_err(bad)?,
+        None => SweepPlan::parse(UPSHIFT_GRID, "sweeps/upshift-grid.toml").map_err(bad)?,
+    };
+    if args.runs == 0 {
+        return Err(bad(anyhow::anyhow!("--runs must be at least 1")));
+    }
+    let device = |backend| DeviceArgs {
+        backend,
+        adapter: args.adapter.clone(),
+    };
+    let mut backends: Vec<Box<dyn Backend>> = Vec::new();
+    if args.backend != BenchBackend::Cpu {
+        let gpu = make_backend(&device(BackendArg::Gpu), args.precision);
+        match (gpu, args.backend) {
+            (Ok(g), _) => backends.push(g),
+            (Err(f), BenchBackend::All) => eprintln!("bench: no GPU backend ({:#})", f.error),
+            (Err(f), _) => return Err(f),
+        }
+    }
+    if args.backend != BenchBackend::Gpu {
+        backends.push(make_backend(&device(BackendArg::Cpu), args.precision)?);
+    }
+    let models = bench::points(&plan, args.runs, 0x5eed);
+    let mut timings = Vec::new();
+    for b in &backends {
+        eprintln!(
+            "bench: {} runs of {} on {} ({})",
+            args.runs,
+            plan.name,
+            b.name(),
+            b.adapter()
+        );
+        let t = bench::time(b.as_ref(), &models, &|_| {});
+        eprintln!(
+            "bench: {}: {:.3} s, {:.0} runs/s, {:.3e} steps/s",
+            t.backend, t.wall_s, t.runs_per_s, t.steps_per_s
+        );
+        timings.push(t);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&timings)?);
+    } else {
+        print!("{}", report::bench_table(&timings));
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     // Output piped into `head` and closed early ends the process quietly, as
     // for any Unix filter, instead of a panic in println!.
@@ -701,6 +869,13 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // Mesa's Vulkan device-select layer probes the display server to order
+    // the adapters (printing errors on a headless machine); the adapter choice
+    // here is our own, so the layer is switched off by its documented variable.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        // SAFETY: no other thread exists yet.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(args) => simulate(args),
@@ -709,6 +884,8 @@ fn main() -> ExitCode {
         Command::Fit(args) => fit(args),
         Command::Optimize(args) => optimize(args),
         Command::Run(args) => run_job(args),
+        Command::Validate(args) => validate(args),
+        Command::Bench(args) => bench(args),
         Command::Keys => {
             keys();
             Ok(())

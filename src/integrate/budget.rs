@@ -33,9 +33,16 @@
 //! times it can see (lock, unlock, engage, release). Of 256 random points of
 //! the seed's ranges one (seed 7, run 186) misses the tight budget on the
 //! down-window input and output torque overshoots by 1.3× (3e-4 relative) with
-//! identical first-event times; presumably (not yet verified) a later switch or
-//! a one-way-clutch separate/reload moved by a step unseen. Counting every
-//! switch per window in the accumulators would tell.
+//! identical first-event times, and of 128 random points of the downshift grid
+//! one more (1.6×, 6.5e-4). Traced sample by sample, that run switches at the
+//! same steps in both precisions; what differs is the one-way clutch's
+//! penetration at its first engaged sample (31.36 against 30.97 N·m of τ_o):
+//! the engagement moved by a fraction of a step inside the same step, because
+//! ω_R1 = a1·(ω_S, ω_C), a difference of two ~440 rad/s terms, is good to only
+//! ~3e-5 rad/s in f32 and crosses zero slowly there. That is effect 3 below a
+//! whole step, invisible in the event times; such runs stay within the
+//! shifted-switch allowance ([`check_with`]). Bounding the sub-step shift from
+//! the run itself (ω̇_R1 at the crossing) would make this exact.
 
 use crate::metrics::{EVENT_METRICS, Metric, Outcome, Response, WINDOWS, catalogue};
 use crate::model::Model;
@@ -120,6 +127,17 @@ pub struct Violation {
 /// Checks an f32 outcome against the f64 outcome of the same run: same status,
 /// same responses present, every difference within [`f32_tolerance`].
 pub fn check(m: &Model, low: &Outcome, high: &Outcome) -> Result<(), Vec<Violation>> {
+    check_with(m, low, high, false)
+}
+
+/// [`check`], granting every window the allowance of a shifted switch when
+/// `assume_shifted` (effect 3 where it cannot be seen: see the open item).
+pub fn check_with(
+    m: &Model,
+    low: &Outcome,
+    high: &Outcome,
+    assume_shifted: bool,
+) -> Result<(), Vec<Violation>> {
     let cat = catalogue();
     let mut bad = Vec::new();
     if low.status != high.status {
@@ -131,7 +149,7 @@ pub fn check(m: &Model, low: &Outcome, high: &Outcome) -> Result<(), Vec<Violati
         });
     }
     // Windows at or after one whose event times differ.
-    let mut shifted = [false; WINDOWS.len()];
+    let mut shifted = [assume_shifted; WINDOWS.len()];
     for (r, (a, b)) in cat.iter().zip(low.responses.iter().zip(&high.responses)) {
         if let Response::Event { window, event } = *r
             && EVENT_METRICS[event] != "clutch_energy"
@@ -172,4 +190,52 @@ pub fn check(m: &Model, low: &Outcome, high: &Outcome) -> Result<(), Vec<Violati
         }
     }
     if bad.is_empty() { Ok(()) } else { Err(bad) }
+}
+
+/// Relative agreement of the lockstep integrator with the reference at
+/// dt = 1 ms (MODEL.md §11, `tests/physics.rs::lockstep_converges_to_reference`).
+const CONVERGED: f64 = 1e-2;
+/// The floor of that comparison, as a fraction of the signal's scale C_s.
+const CONVERGED_FLOOR: f64 = 1e-3;
+
+/// The largest |lockstep − reference| allowed for `response` whose reference
+/// value is `value`, for a lockstep run in `precision` (what `validate` checks).
+///
+/// The fixed-step algorithm differs from the reference by the lateness of its
+/// step-end events (a lock or an engagement lands on the step end after the
+/// located time: 0 to dt late, MODEL.md §8) and, far less, its truncation
+/// error. Lateness is first order in dt, so the bounds measured at dt = 1 ms
+/// scale with dt/1 ms:
+/// - event times: one step, dt;
+/// - overshoots, peak-to-peaks, peak rates and the clutch energy: 1 % of the
+///   value, with a floor of 1e-3 of the signal's scale C_s where the value is
+///   near zero.
+///
+/// In f32 the budget of [`f32_tolerance`] (with a shifted event) comes on top.
+pub fn reference_tolerance(
+    m: &Model,
+    response: Response,
+    value: f64,
+    precision: crate::metrics::Precision,
+) -> f64 {
+    let dt = m.params.dt;
+    let per_ms = dt / 1e-3;
+    let base = match response {
+        Response::Signal { signal, .. } => {
+            CONVERGED
+                * per_ms
+                * value
+                    .abs()
+                    .max(CONVERGED_FLOOR * condition_scales(m)[signal])
+        }
+        Response::Event { event, .. } if EVENT_METRICS[event] == "clutch_energy" => {
+            CONVERGED * per_ms * value.abs()
+        }
+        Response::Event { .. } => dt * (1.0 + 1e-6),
+    };
+    let f32_part = match precision {
+        crate::metrics::Precision::F32 => f32_tolerance(m, response, value, true),
+        crate::metrics::Precision::F64 => 0.0,
+    };
+    base + f32_part
 }

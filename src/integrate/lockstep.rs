@@ -15,6 +15,7 @@ use rayon::prelude::*;
 // packs) instead of across the lanes.
 use seq_macro::seq;
 
+use super::consts::RunConsts;
 use super::lanes::{Element, Mask, Pack};
 use crate::metrics::{
     Outcome, Precision, SignalSummary, StatusFlags, WindowSummary, grid_time, windows_of,
@@ -23,63 +24,7 @@ use crate::model::rhs::sig;
 use crate::model::{Model, ix};
 
 /// Per-lane constants, precomputed in f64 on the host and rounded once.
-#[derive(Clone, Copy, Debug)]
-struct Consts<E, const W: usize> {
-    inv_speed_rated: Pack<E, W>,
-    overspeed: Pack<E, W>,
-    p1: Pack<E, W>,
-    p2: Pack<E, W>,
-    p3: Pack<E, W>,
-    torque_rated: Pack<E, W>,
-    inv_lag: Pack<E, W>,
-    inv_je: Pack<E, W>,
-    k_in: Pack<E, W>,
-    c_in: Pack<E, W>,
-    inv_ip: Pack<E, W>,
-    k_m: Pack<E, W>,
-    c_m: Pack<E, W>,
-    inv_ir: Pack<E, W>,
-    /// Aerodynamics (a = 2ρA): 1/(2a), 4a, a·v_c, K R²/2, K R³/3, K_d R⁴/4.
-    aero_inv_2a: Pack<E, W>,
-    aero_4a: Pack<E, W>,
-    aero_a_vc: Pack<E, W>,
-    k_r2_half: Pack<E, W>,
-    k_r3_third: Pack<E, W>,
-    kd_r4_quarter: Pack<E, W>,
-    a1: [Pack<E, W>; 2],
-    a2: [Pack<E, W>; 2],
-    /// M⁻¹ (symmetric): m00, m01, m11.
-    minv: [Pack<E, W>; 3],
-    /// M⁻¹a2 and 1/(a2ᵀM⁻¹a2).
-    minv_a2: [Pack<E, W>; 2],
-    inv_a2_minv_a2: Pack<E, W>,
-    k_o: Pack<E, W>,
-    k_o3: Pack<E, W>,
-    c_o: Pack<E, W>,
-    mu_d: Pack<E, W>,
-    mu_s: Pack<E, W>,
-    piston_area: Pack<E, W>,
-    return_force: Pack<E, W>,
-    /// r_e·n.
-    radius_faces: Pack<E, W>,
-    pressure_max: Pack<E, W>,
-    fuel_low: Pack<E, W>,
-    fuel_step: Pack<E, W>,
-    theta_low: Pack<E, W>,
-    theta_step: Pack<E, W>,
-    /// Ramp starts t0 = n0·dt + f0 (n0 whole, |f0| ≤ dt/2) as n0 and f0, so that
-    /// t − t0 = (k − n0)·dt − f0 is exact in f32 up to the last rounding (k·dt
-    /// itself would carry an error of ulp(60 s) ≈ 4e-6 s, 0.4 % of a step).
-    /// Order: up fue1, fue2, hyd, pit1, pit2; down fue1, fue2, hyd, pit1, pit2.
-    start_step: [Pack<E, W>; 10],
-    start_frac: [Pack<E, W>; 10],
-    dt: Pack<E, W>,
-    /// 1/duration: up fue, up hyd, up pit, down.
-    inv_dur: [Pack<E, W>; 4],
-    kappa: Pack<E, W>,
-    /// 1/(1 − e^(−κ)), 0 where κ = 0 (then the linear ramp is used).
-    inv_exp_den: Pack<E, W>,
-}
+type Consts<E, const W: usize> = RunConsts<Pack<E, W>>;
 
 /// The 11 continuous states and the clutch mode m ∈ {−1, 0, 1}.
 #[derive(Clone, Copy, Debug)]
@@ -133,10 +78,38 @@ struct Group<E, const W: usize> {
 
 /// What every lane of a batch shares: the step, the step count, the windows.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Grid {
-    dt: f64,
-    steps: usize,
-    windows: [(usize, usize); 2],
+pub struct Grid {
+    pub dt: f64,
+    pub steps: usize,
+    /// The sample ranges k0..=k1 of the up and down windows.
+    pub windows: [(usize, usize); 2],
+}
+
+impl Grid {
+    /// The grid of a batch, checking that every run shares it.
+    pub fn of(models: &[Model]) -> Result<Grid, GridMismatch> {
+        assert!(!models.is_empty(), "a batch needs at least one run");
+        let p0 = &models[0].params;
+        let grid = Grid {
+            dt: p0.dt,
+            steps: p0.steps(),
+            windows: windows_of(p0),
+        };
+        for (run, m) in models.iter().enumerate() {
+            let p = &m.params;
+            let what = if p.dt != p0.dt {
+                "sim.dt"
+            } else if p.t_end != p0.t_end {
+                "sim.t_end"
+            } else if windows_of(p) != grid.windows {
+                "windows"
+            } else {
+                continue;
+            };
+            return Err(GridMismatch { run, what });
+        }
+        Ok(grid)
+    }
 }
 
 /// Why a set of runs cannot share one lockstep batch.
@@ -166,34 +139,7 @@ pub struct Lockstep<E: Element, const W: usize> {
 impl<E: Element, const W: usize> Lockstep<E, W> {
     /// Sets every run at its initial state (MODEL.md §5).
     pub fn new(models: &[Model]) -> Result<Self, GridMismatch> {
-        assert!(!models.is_empty(), "a batch needs at least one run");
-        let p0 = &models[0].params;
-        let grid = Grid {
-            dt: p0.dt,
-            steps: p0.steps(),
-            windows: windows_of(p0),
-        };
-        for (run, m) in models.iter().enumerate() {
-            let p = &m.params;
-            if p.dt != p0.dt {
-                return Err(GridMismatch {
-                    run,
-                    what: "sim.dt",
-                });
-            }
-            if p.t_end != p0.t_end {
-                return Err(GridMismatch {
-                    run,
-                    what: "sim.t_end",
-                });
-            }
-            if windows_of(p) != grid.windows {
-                return Err(GridMismatch {
-                    run,
-                    what: "windows",
-                });
-            }
-        }
+        let grid = Grid::of(models)?;
         let groups = models
             .chunks(W)
             .map(|chunk| {
@@ -271,12 +217,7 @@ pub fn run_one(
 fn run_traced<E: Element>(model: &Model, trace: &mut dyn FnMut(usize, &[f64; sig::N])) -> Outcome {
     const W: usize = 1;
     let mut g = Group::<E, W>::new(|_| model);
-    let p = &model.params;
-    let grid = Grid {
-        dt: p.dt,
-        steps: p.steps(),
-        windows: windows_of(p),
-    };
+    let grid = Grid::of(std::slice::from_ref(model)).expect("one run shares its own grid");
     let mut sched = g.controls(0);
     for k in 0..grid.steps {
         let signals = g.step(&grid, k, &mut sched);
@@ -360,94 +301,14 @@ type P<E, const W: usize> = Pack<E, W>;
 
 impl<E: Element, const W: usize> Group<E, W> {
     fn new<'a>(lane: impl Fn(usize) -> &'a Model) -> Self {
-        let start = |m: &Model, i: usize| {
-            let p = &m.params;
-            [
-                p.up_fue1_start,
-                p.up_fue2_start,
-                p.up_hyd_start,
-                p.up_pit1_start,
-                p.up_pit2_start,
-                p.down_fue1_start,
-                p.down_fue2_start,
-                p.down_hyd_start,
-                p.down_pit1_start,
-                p.down_pit2_start,
-            ][i]
-        };
+        let lanes: [Vec<f64>; W] = std::array::from_fn(|i| RunConsts::new(lane(i)).to_array());
+        let c = RunConsts::from_fn(|j| Pack(std::array::from_fn(|i| E::from_f64(lanes[i][j]))));
         let f = |g: &dyn Fn(&Model) -> f64| {
             let mut v = [E::default(); W];
             for (i, x) in v.iter_mut().enumerate() {
                 *x = E::from_f64(g(lane(i)));
             }
             Pack(v)
-        };
-        let c = Consts {
-            inv_speed_rated: f(&|m| 1.0 / m.params.speed_rated),
-            overspeed: f(&|m| 2.0 * m.params.speed_rated),
-            p1: f(&|m| m.params.p1),
-            p2: f(&|m| m.params.p2),
-            p3: f(&|m| m.params.p3),
-            torque_rated: f(&|m| m.derived.torque_rated),
-            inv_lag: f(&|m| 1.0 / m.params.engine_lag),
-            inv_je: f(&|m| 1.0 / m.params.engine_inertia),
-            k_in: f(&|m| m.params.shaft_stiffness),
-            c_in: f(&|m| m.params.shaft_damping),
-            inv_ip: f(&|m| 1.0 / m.params.mast_ratio),
-            k_m: f(&|m| m.params.mast_stiffness),
-            c_m: f(&|m| m.params.mast_damping),
-            inv_ir: f(&|m| 1.0 / m.params.rotor_inertia),
-            aero_inv_2a: f(&|m| 1.0 / (4.0 * m.params.rho * m.derived.rotor.area)),
-            aero_4a: f(&|m| 8.0 * m.params.rho * m.derived.rotor.area),
-            aero_a_vc: f(&|m| 2.0 * m.params.rho * m.derived.rotor.area * m.params.climb_speed),
-            k_r2_half: f(&|m| m.derived.rotor.k * m.params.radius.powi(2) / 2.0),
-            k_r3_third: f(&|m| m.derived.rotor.k * m.params.radius.powi(3) / 3.0),
-            kd_r4_quarter: f(&|m| m.derived.rotor.k_d * m.params.radius.powi(4) / 4.0),
-            a1: [f(&|m| m.derived.a1.x), f(&|m| m.derived.a1.y)],
-            a2: [f(&|m| m.derived.a2.x), f(&|m| m.derived.a2.y)],
-            minv: [
-                f(&|m| m.derived.mass_inv.x_axis.x),
-                f(&|m| m.derived.mass_inv.y_axis.x),
-                f(&|m| m.derived.mass_inv.y_axis.y),
-            ],
-            minv_a2: [f(&|m| m.derived.minv_a2.x), f(&|m| m.derived.minv_a2.y)],
-            inv_a2_minv_a2: f(&|m| 1.0 / m.derived.a2_minv_a2),
-            k_o: f(&|m| m.params.owc_stiffness),
-            k_o3: f(&|m| m.params.owc_stiffness_cubic),
-            c_o: f(&|m| m.params.owc_damping),
-            mu_d: f(&|m| m.params.mu_dynamic),
-            mu_s: f(&|m| m.params.mu_static),
-            piston_area: f(&|m| m.params.piston_area),
-            return_force: f(&|m| m.params.return_force),
-            radius_faces: f(&|m| m.params.clutch_radius * m.params.faces),
-            pressure_max: f(&|m| m.params.pressure_max),
-            fuel_low: f(&|m| m.derived.low.fuel),
-            fuel_step: f(&|m| m.derived.high.fuel - m.derived.low.fuel),
-            theta_low: f(&|m| m.derived.low.theta),
-            theta_step: f(&|m| m.derived.high.theta - m.derived.low.theta),
-            start_step: std::array::from_fn(|i| f(&|m| (start(m, i) / m.params.dt).round())),
-            start_frac: std::array::from_fn(|i| {
-                f(&|m| {
-                    let t0 = start(m, i);
-                    t0 - (t0 / m.params.dt).round() * m.params.dt
-                })
-            }),
-            dt: f(&|m| m.params.dt),
-            inv_dur: [
-                f(&|m| 1.0 / m.params.up_fue_duration),
-                f(&|m| 1.0 / m.params.up_hyd_duration),
-                f(&|m| 1.0 / m.params.up_pit_duration),
-                f(&|m| 1.0 / m.params.down_duration),
-            ],
-            kappa: f(&|m| m.params.up_hyd_steepness),
-            inv_exp_den: f(&|m| {
-                let k = m.params.up_hyd_steepness;
-                if k == 0.0 {
-                    0.0
-                } else {
-                    1.0 / (-(-k).exp_m1())
-                }
-            }),
         };
         let mut y = [Pack::default(); ix::N];
         for (i, v) in y.iter_mut().enumerate() {

@@ -3,6 +3,7 @@
 //! and [`simulate`], one run through either.
 
 pub mod budget;
+pub mod consts;
 pub mod lanes;
 pub mod lockstep;
 pub mod reference;

@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+pub mod check;
 pub mod fit;
 pub mod optimum;
 pub mod results;
@@ -14,6 +15,8 @@ use serde_json::{Map, Value, json};
 
 use crate::metrics::{Outcome, catalogue};
 use crate::model::rhs::SIGNAL_NAMES;
+
+pub use check::{bench_table, validation_table};
 
 /// `x` with `sig` significant digits, without exponent where it reads well.
 pub fn sig(x: f64, sig: usize) -> String {

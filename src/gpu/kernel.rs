@@ -1,0 +1,411 @@
+//! The host side of the WGSL kernel: the device, the pipelines (one per grid,
+//! built once, the grid passed as `override` constants), and a batch's trip
+//! through it: upload, dispatches chunked over time, readback of the
+//! accumulators. A batch is split into parts where one storage buffer or one
+//! dispatch could not hold it, and into waves where the device memory would not.
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use wgpu::util::DeviceExt;
+
+use super::layout::{self, RunState, Span};
+use crate::integrate::Precision;
+use crate::integrate::consts::RunConsts;
+use crate::integrate::lockstep::Grid;
+use crate::metrics::Outcome;
+use crate::model::Model;
+
+/// The kernel source: the precision prelude, then the kernel.
+pub fn source(precision: Precision) -> String {
+    let prelude = match precision {
+        Precision::F32 => include_str!("../../shaders/real_f32.wgsl"),
+        Precision::F64 => include_str!("../../shaders/real_f64.wgsl"),
+    };
+    format!(
+        "{prelude}\n{}",
+        include_str!("../../shaders/drivetrain.wgsl")
+    )
+}
+
+/// Invocations per workgroup (`@workgroup_size` in the shader).
+const WORKGROUP: u32 = 64;
+/// Wall time one dispatch aims at: short of any driver watchdog (2 s on
+/// Windows), long enough that submission overhead vanishes, often enough for
+/// progress.
+const DISPATCH_TARGET: Duration = Duration::from_millis(150);
+/// Steps of the first dispatch, before its timing is known.
+const FIRST_STEPS: u32 = 32;
+/// The most steps of one dispatch. Mesa's llvmpipe (lavapipe) ends any
+/// invocation's loops after 65,535 iterations in all, inner loops counted
+/// (found here: 4,096 steps per dispatch run, 8,192 do not: 8 to 16 loop
+/// iterations per step); 2,048 leaves a factor 2. Elsewhere it only sets the
+/// number of submissions (30 for 60 s at 1 ms): each dispatch still holds
+/// every run of the batch.
+const MAX_STEPS: u32 = 2048;
+/// The most device memory one wave of parts may take.
+const WAVE_BYTES: u64 = 2 << 30;
+
+/// Why the device could not be opened.
+#[derive(Debug, thiserror::Error)]
+#[error("opening adapter `{adapter}`: {source}")]
+pub struct OpenError {
+    adapter: String,
+    source: wgpu::RequestDeviceError,
+}
+
+/// A wgpu device with the kernel compiled for one precision.
+pub struct Kernel {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    precision: Precision,
+    max_part_runs: usize,
+    module: wgpu::ShaderModule,
+    layout: wgpu::PipelineLayout,
+    bind_layout: wgpu::BindGroupLayout,
+    pipelines: Mutex<Vec<(GridKey, wgpu::ComputePipeline)>>,
+}
+
+/// What a pipeline is specialised on.
+#[derive(Clone, Copy, PartialEq)]
+struct GridKey {
+    dt: u64,
+    steps: usize,
+    windows: [(usize, usize); 2],
+}
+
+impl From<&Grid> for GridKey {
+    fn from(g: &Grid) -> Self {
+        GridKey {
+            dt: g.dt.to_bits(),
+            steps: g.steps,
+            windows: g.windows,
+        }
+    }
+}
+
+impl Kernel {
+    /// Opens `adapter` with its own limits (large storage buffers) and builds the module.
+    pub fn new(adapter: wgpu::Adapter, precision: Precision) -> Result<Kernel, OpenError> {
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let features = match precision {
+            Precision::F32 => wgpu::Features::empty(),
+            Precision::F64 => wgpu::Features::SHADER_F64,
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("shiftsweep"),
+            required_features: features,
+            required_limits: limits.clone(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            ..Default::default()
+        }))
+        .map_err(|source| OpenError {
+            adapter: info.name.clone(),
+            source,
+        })?;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("drivetrain.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(source(precision).into()),
+        });
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty,
+            count: None,
+        };
+        let storage = |read_only| wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        };
+        let bind_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("runs"),
+            entries: &[
+                entry(0, storage(true)),
+                entry(1, storage(false)),
+                entry(
+                    2,
+                    wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                ),
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("runs"),
+            bind_group_layouts: &[Some(&bind_layout)],
+            immediate_size: 0,
+        });
+        let state_bytes = (RunState::<u32>::LEN * element_bytes(precision)) as u64;
+        let binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let max_part_runs = ((binding / state_bytes) as usize)
+            .min(limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize);
+        Ok(Kernel {
+            device,
+            queue,
+            info,
+            precision,
+            max_part_runs,
+            module,
+            layout,
+            bind_layout,
+            pipelines: Mutex::new(Vec::new()),
+        })
+    }
+
+    pub fn info(&self) -> &wgpu::AdapterInfo {
+        &self.info
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// The most runs one part (one storage buffer, one dispatch) holds.
+    pub fn max_part_runs(&self) -> usize {
+        self.max_part_runs
+    }
+
+    /// The pipeline for `grid`, built on first use.
+    fn pipeline(&self, grid: &Grid) -> wgpu::ComputePipeline {
+        let key = GridKey::from(grid);
+        let mut cache = self.pipelines.lock().expect("pipeline cache");
+        if let Some((_, p)) = cache.iter().find(|(k, _)| *k == key) {
+            return p.clone();
+        }
+        let [(up0, up1), (down0, down1)] = grid.windows;
+        let dt = grid.dt;
+        let constants = [
+            ("STEPS", grid.steps as f64),
+            ("UP_K0", up0 as f64),
+            ("UP_K1", up1 as f64),
+            ("DOWN_K0", down0 as f64),
+            ("DOWN_K1", down1 as f64),
+            ("H", dt),
+            ("HALF_H", 0.5 * dt),
+            ("SIXTH_H", dt / 6.0),
+            ("INV_DT", 1.0 / dt),
+        ];
+        let p = self
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("advance"),
+                layout: Some(&self.layout),
+                module: &self.module,
+                entry_point: Some("advance"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            });
+        cache.push((key, p.clone()));
+        p
+    }
+
+    /// Runs every model (sharing one grid) to t_end, splitting the batch into
+    /// parts of at most `part_runs` runs; `progress(fraction)` after every dispatch.
+    pub fn run(&self, models: &[Model], part_runs: usize, progress: &dyn Fn(f64)) -> Vec<Outcome> {
+        let grid = Grid::of(models).expect("a plan's runs share the grid");
+        let pipeline = self.pipeline(&grid);
+        let part_runs = part_runs.clamp(1, self.max_part_runs);
+        let bytes_per_run = ((RunState::<u32>::LEN + RunConsts::<u32>::LEN)
+            * 2
+            * element_bytes(self.precision)) as u64;
+        let wave_runs = ((WAVE_BYTES / bytes_per_run) as usize / part_runs).max(1) * part_runs;
+        let total = models.len() as f64;
+        let mut out = Vec::with_capacity(models.len());
+        for (w, wave) in models.chunks(wave_runs).enumerate() {
+            let done = (w * wave_runs) as f64;
+            let share = wave.len() as f64 / total;
+            let parts: Vec<Part> = wave
+                .chunks(part_runs)
+                .map(|chunk| self.upload(chunk))
+                .collect();
+            self.advance(&parts, &pipeline, &grid, &|f| {
+                progress((done + f * wave.len() as f64) / total)
+            });
+            out.extend(self.read_back(&parts, grid.dt));
+            progress((done / total) + share);
+        }
+        out
+    }
+
+    fn upload(&self, models: &[Model]) -> Part {
+        let mut consts = Vec::new();
+        let mut states = Vec::new();
+        for m in models {
+            let c = RunConsts::new(m).to_array();
+            let s = layout::initial_state(m).to_array();
+            match self.precision {
+                Precision::F32 => {
+                    layout::push::<f32>(&mut consts, &c);
+                    layout::push::<f32>(&mut states, &s);
+                }
+                Precision::F64 => {
+                    layout::push::<f64>(&mut consts, &c);
+                    layout::push::<f64>(&mut states, &s);
+                }
+            }
+        }
+        let consts = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("consts"),
+                contents: &consts,
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+        let states = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("states"),
+                contents: &states,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            });
+        let span = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("span"),
+            size: std::mem::size_of::<Span>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("runs"),
+            layout: &self.bind_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: consts.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: states.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: span.as_entire_binding(),
+                },
+            ],
+        });
+        Part {
+            runs: models.len(),
+            states,
+            span,
+            bind,
+            _consts: consts,
+        }
+    }
+
+    /// Every part over the whole time span, one submission per time chunk,
+    /// each sized from the last one's wall time to about [`DISPATCH_TARGET`].
+    fn advance(
+        &self,
+        parts: &[Part],
+        pipeline: &wgpu::ComputePipeline,
+        grid: &Grid,
+        progress: &dyn Fn(f64),
+    ) {
+        let steps = grid.steps as u32;
+        let mut k0 = 0u32;
+        let mut chunk = FIRST_STEPS.min(steps);
+        while k0 < steps {
+            let k1 = (k0 + chunk).min(steps);
+            let mut encoder = self.device.create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder.begin_compute_pass(&Default::default());
+                pass.set_pipeline(pipeline);
+                for p in parts {
+                    let span = Span {
+                        k0,
+                        k1,
+                        runs: p.runs as u32,
+                        one: layout::ONE,
+                    };
+                    self.queue
+                        .write_buffer(&p.span, 0, bytemuck::bytes_of(&span));
+                    pass.set_bind_group(0, &p.bind, &[]);
+                    pass.dispatch_workgroups((p.runs as u32).div_ceil(WORKGROUP), 1, 1);
+                }
+            }
+            let start = Instant::now();
+            let index = self.queue.submit([encoder.finish()]);
+            self.wait(index);
+            let took = start.elapsed().as_secs_f64().max(1e-6);
+            let scale = (DISPATCH_TARGET.as_secs_f64() / took).clamp(0.25, 4.0);
+            chunk = ((f64::from(k1 - k0) * scale) as u32).clamp(1, MAX_STEPS);
+            k0 = k1;
+            progress(f64::from(k0) / f64::from(steps));
+        }
+    }
+
+    fn wait(&self, index: wgpu::SubmissionIndex) {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(index),
+                timeout: None,
+            })
+            .expect("the GPU device was lost");
+    }
+
+    /// Copies every part's states to the host and reduces them to outcomes.
+    fn read_back(&self, parts: &[Part], dt: f64) -> Vec<Outcome> {
+        let run_bytes = RunState::<u32>::LEN * element_bytes(self.precision);
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        let staging: Vec<wgpu::Buffer> = parts
+            .iter()
+            .map(|p| {
+                let size = (p.runs * run_bytes) as u64;
+                let b = self.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("readback"),
+                    size,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                });
+                encoder.copy_buffer_to_buffer(&p.states, 0, &b, 0, size);
+                b
+            })
+            .collect();
+        let index = self.queue.submit([encoder.finish()]);
+        for b in &staging {
+            b.map_async(wgpu::MapMode::Read, .., |r| {
+                r.expect("mapping the readback buffer")
+            });
+        }
+        self.wait(index);
+        let mut out = Vec::new();
+        for b in &staging {
+            let view = b
+                .get_mapped_range(..)
+                .expect("the readback buffer is mapped");
+            out.extend(
+                view.chunks_exact(run_bytes)
+                    .map(|bytes| match self.precision {
+                        Precision::F32 => layout::outcome::<f32>(bytes, dt, self.precision),
+                        Precision::F64 => layout::outcome::<f64>(bytes, dt, self.precision),
+                    }),
+            );
+        }
+        out
+    }
+}
+
+/// One part of a batch on the device.
+struct Part {
+    runs: usize,
+    states: wgpu::Buffer,
+    span: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    _consts: wgpu::Buffer,
+}
+
+fn element_bytes(p: Precision) -> usize {
+    match p {
+        Precision::F32 => std::mem::size_of::<f32>(),
+        Precision::F64 => std::mem::size_of::<f64>(),
+    }
+}

@@ -1,0 +1,257 @@
+//! The command line around the GPU backend: adapter choice and its failures,
+//! `validate` and `bench`. Where the machine has no Vulkan device at all, the
+//! tests that need one say "skipped" on stderr; the loader is hidden from the
+//! others (VK_ICD_FILENAMES) to give the no-adapter case everywhere.
+
+mod common;
+
+use std::process::{Command, Output};
+
+use common::{shiftsweep, stderr};
+
+fn shiftsweep_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_shiftsweep"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("the binary runs")
+}
+
+/// Hides every Vulkan driver from the loader: a machine without a GPU adapter.
+const NO_VULKAN: [(&str, &str); 2] = [
+    ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
+    ("VK_DRIVER_FILES", "/nonexistent/icd.json"),
+];
+
+fn has_adapter() -> bool {
+    let o = shiftsweep(&["bench", "--backend", "gpu", "--runs", "1"]);
+    if !o.status.success() {
+        eprintln!("skipped: no wgpu adapter ({})", stderr(&o).trim());
+    }
+    o.status.success()
+}
+
+#[test]
+fn no_adapter_auto_falls_back_and_gpu_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let out = out.to_str().unwrap();
+    let o = shiftsweep_env(
+        &[
+            "sweep",
+            "sweeps/paper-upshift-bbd.toml",
+            "--out",
+            out,
+            "--quiet",
+        ],
+        &NO_VULKAN,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("backend auto: cpu, since no GPU adapter"),
+        "{}",
+        stderr(&o)
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{out}.meta.json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["backend"], "cpu");
+
+    let o = shiftsweep_env(
+        &[
+            "sweep",
+            "sweeps/paper-upshift-bbd.toml",
+            "--out",
+            out,
+            "--backend",
+            "gpu",
+        ],
+        &NO_VULKAN,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--backend gpu: no GPU adapter"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn unknown_adapter_name_is_bad_input() {
+    for args in [
+        &[
+            "validate",
+            "sweeps/paper-upshift-bbd.toml",
+            "--backend",
+            "gpu",
+            "--adapter",
+            "no-such-card",
+        ][..],
+        &[
+            "validate",
+            "sweeps/paper-upshift-bbd.toml",
+            "--adapter",
+            "no-such-card",
+        ][..],
+    ] {
+        let o = shiftsweep(args);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("`no-such-card` matches no adapter; found:"),
+            "{}",
+            stderr(&o)
+        );
+    }
+}
+
+/// The GPU backend writes its adapter and driver into the meta file, and its
+/// rows have the statuses of the CPU backend's.
+#[test]
+fn gpu_sweep_records_the_adapter() {
+    if !has_adapter() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let gpu = dir.path().join("gpu.csv");
+    let cpu = dir.path().join("cpu.csv");
+    for (path, backend) in [(&gpu, "gpu"), (&cpu, "cpu")] {
+        let o = shiftsweep(&[
+            "sweep",
+            "sweeps/paper-downshift-bbd.toml",
+            "--out",
+            path.to_str().unwrap(),
+            "--backend",
+            backend,
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{}.meta.json", gpu.display())).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(meta["backend"], "gpu");
+    assert!(
+        meta["adapter"].as_str().unwrap().contains("driver"),
+        "{meta}"
+    );
+    let statuses = |p: &std::path::Path| -> Vec<String> {
+        let mut r = csv::Reader::from_path(p).unwrap();
+        let col = r
+            .headers()
+            .unwrap()
+            .iter()
+            .position(|h| h == "status")
+            .unwrap();
+        r.records().map(|x| x.unwrap()[col].to_string()).collect()
+    };
+    assert_eq!(statuses(&gpu), statuses(&cpu));
+    assert_eq!(statuses(&gpu).len(), 17);
+}
+
+/// `validate` on both backends: within tolerance on the paper sweeps, the JSON
+/// has a row per recorded response.
+#[test]
+fn validate_paper_sweeps() {
+    let mut backends = vec!["cpu"];
+    if has_adapter() {
+        backends.push("gpu");
+    }
+    for backend in backends {
+        for spec in [
+            "sweeps/paper-upshift-bbd.toml",
+            "sweeps/paper-downshift-bbd.toml",
+        ] {
+            let o = shiftsweep(&[
+                "validate",
+                spec,
+                "--backend",
+                backend,
+                "--samples",
+                "6",
+                "--json",
+            ]);
+            assert!(
+                o.status.success(),
+                "{backend} {spec}: {}\n{}",
+                stderr(&o),
+                String::from_utf8_lossy(&o.stdout)
+            );
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(v["runs"].as_array().unwrap().len(), 6);
+            let rows = v["responses"].as_array().unwrap();
+            assert!(rows.len() >= 6);
+            for r in rows {
+                assert_eq!(r["ok"], true, "{r}");
+                assert!(r["worst_ratio"].as_f64().unwrap() <= 1.0);
+            }
+        }
+    }
+    let o = shiftsweep(&[
+        "validate",
+        "sweeps/paper-upshift-bbd.toml",
+        "--backend",
+        "cpu",
+        "--samples",
+        "3",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("up.engine_speed.overshoot") && text.contains("3 runs: within tolerance"),
+        "{text}"
+    );
+}
+
+/// `validate` exits 1 where the tolerance is broken: the same sweep at a step
+/// four times the one its tolerances were derived at... is still judged at
+/// its own dt, so a broken backend is simulated by a coarse step that RK4 cannot
+/// follow (dt = 20 ms against the ~30 Hz shaft modes), where the lockstep run
+/// and the adaptive reference part ways.
+#[test]
+fn validate_fails_out_of_tolerance() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = std::fs::read_to_string("sweeps/paper-upshift-bbd.toml").unwrap();
+    let coarse = spec.replacen("[[factor]]", "[model]\n\"sim.dt\" = 0.01\n\n[[factor]]", 1);
+    assert_ne!(coarse, spec);
+    let path = dir.path().join("coarse.toml");
+    std::fs::write(&path, coarse).unwrap();
+    let o = shiftsweep(&[
+        "validate",
+        path.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--samples",
+        "2",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}\n{}",
+        stderr(&o),
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("FAIL"));
+}
+
+#[test]
+fn bench_reports_both_backends() {
+    let o = shiftsweep(&["bench", "--runs", "8", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = t.as_array().unwrap();
+    let names: Vec<&str> = rows
+        .iter()
+        .map(|r| r["backend"].as_str().unwrap())
+        .collect();
+    assert!(names.contains(&"cpu"));
+    for r in rows {
+        assert_eq!(r["runs"], 8);
+        assert_eq!(r["steps_per_run"], 60000);
+        let rps = r["runs_per_s"].as_f64().unwrap();
+        let sps = r["steps_per_s"].as_f64().unwrap();
+        assert!((sps / rps - 60000.0).abs() < 1e-6 * sps);
+    }
+    let o = shiftsweep(&["bench", "--runs", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -1,0 +1,287 @@
+//! The WGSL kernel: its layouts against the host's, and its results against the
+//! CPU twin and the f64 lockstep run. Naga checks run everywhere; the rest needs
+//! a Vulkan (or Metal, DX12) adapter of any kind, lavapipe included, and says
+//! "skipped" on stderr where there is none.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use shiftsweep::backend::Backend;
+use shiftsweep::gpu::layout::RunState;
+use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request, source};
+use shiftsweep::integrate::consts::RunConsts;
+use shiftsweep::integrate::{Precision, budget, lockstep};
+use shiftsweep::metrics::{Outcome, Response, Status};
+use shiftsweep::model::{Model, Params};
+use shiftsweep::sweep::SweepPlan;
+
+fn parse(precision: Precision) -> naga::Module {
+    let src = source(precision);
+    let module =
+        naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+    module
+}
+
+/// (name, byte offset) of every member of the WGSL struct `name`, and its size.
+fn members(module: &naga::Module, name: &str) -> (Vec<(String, usize)>, usize) {
+    let (_, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no struct {name} in the shader"));
+    let naga::TypeInner::Struct { members, span } = &ty.inner else {
+        panic!("{name} is not a struct")
+    };
+    let list = members
+        .iter()
+        .map(|m| (m.name.clone().unwrap(), m.offset as usize))
+        .collect();
+    (list, *span as usize)
+}
+
+/// The shader parses and validates in both precisions, and its `Consts`,
+/// `RunState` and `Span` are laid out member for member as the Rust structs.
+#[test]
+fn wgsl_layouts_match() {
+    for (precision, bytes) in [(Precision::F32, 4), (Precision::F64, 8)] {
+        let module = parse(precision);
+        for (name, fields, len) in [
+            ("Consts", RunConsts::<f32>::FIELDS, RunConsts::<f32>::LEN),
+            ("RunState", RunState::<f32>::FIELDS, RunState::<f32>::LEN),
+        ] {
+            let (wgsl, size) = members(&module, name);
+            let rust: Vec<(String, usize)> = fields
+                .iter()
+                .map(|(n, o)| (n.to_string(), o * bytes))
+                .collect();
+            assert_eq!(wgsl, rust, "{name} in {precision:?}");
+            assert_eq!(size, len * bytes, "size of {name} in {precision:?}");
+        }
+        let (span, size) = members(&module, "Span");
+        let names: Vec<&str> = span.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["k0", "k1", "runs", "one"]);
+        assert_eq!(size, std::mem::size_of::<shiftsweep::gpu::layout::Span>());
+    }
+}
+
+/// A kernel on any adapter, software ones included; None (and a note) where
+/// the machine has none at all.
+fn kernel(precision: Precision) -> Option<Kernel> {
+    match shiftsweep::gpu::adapter::choose(Request::Gpu, None, precision) {
+        Ok(a) => Some(Kernel::new(a, precision).expect("the adapter opens")),
+        Err(AdapterError::None) => {
+            eprintln!("skipped: no Vulkan, Metal or DX12 adapter on this machine");
+            None
+        }
+        Err(AdapterError::NoF64 { adapter }) => {
+            eprintln!("skipped: adapter {adapter} lacks SHADER_F64");
+            None
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn gpu(precision: Precision) -> Option<&'static GpuLockstep> {
+    static F32: OnceLock<Option<GpuLockstep>> = OnceLock::new();
+    static F64: OnceLock<Option<GpuLockstep>> = OnceLock::new();
+    let cell = match precision {
+        Precision::F32 => &F32,
+        Precision::F64 => &F64,
+    };
+    cell.get_or_init(|| kernel(precision).map(|k| GpuLockstep::with_parts(k, usize::MAX)))
+        .as_ref()
+}
+
+fn plan_models(file: &str) -> Vec<Model> {
+    let plan = SweepPlan::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sweeps")
+            .join(file),
+    )
+    .unwrap();
+    (0..plan.runs()).map(|r| plan.model(r)).collect()
+}
+
+/// `n` points drawn uniformly over a grid sweep's factor ranges.
+fn random_points(file: &str, n: usize, seed: u64) -> Vec<Model> {
+    let plan = SweepPlan::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sweeps")
+            .join(file),
+    )
+    .unwrap();
+    shiftsweep::bench::points(&plan, n, seed)
+}
+
+/// Every run within the f32 budget of `high`.
+fn check_all(models: &[Model], low: &[Outcome], high: &[Outcome], what: &str) {
+    let failures: Vec<String> = models
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| {
+            budget::check(m, &low[i], &high[i])
+                .err()
+                .map(|v| format!("run {i}: {v:#?}"))
+        })
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{what}: {} of {} runs out of budget:\n{}",
+        failures.len(),
+        models.len(),
+        failures.join("\n")
+    );
+}
+
+/// The kernel within the f32 budget of the f64 run wherever the CPU twin is;
+/// where the twin is not (the budget's open item: a one-way-clutch engagement
+/// moved within a step, unseen in the event times), the kernel misses it on
+/// the same responses and both stay within the shifted-switch allowance.
+/// Returns how many runs are of that kind.
+fn check_against_f64(
+    models: &[Model],
+    kernel: &[Outcome],
+    twin: &[Outcome],
+    exact: &[Outcome],
+    what: &str,
+) -> usize {
+    let mut open_item = 0;
+    for (i, m) in models.iter().enumerate() {
+        let names = |r: Result<(), Vec<budget::Violation>>| -> Vec<String> {
+            r.err()
+                .unwrap_or_default()
+                .into_iter()
+                .map(|v| v.response)
+                .collect()
+        };
+        let k = names(budget::check(m, &kernel[i], &exact[i]));
+        let t = names(budget::check(m, &twin[i], &exact[i]));
+        if k.is_empty() {
+            continue;
+        }
+        assert!(
+            !t.is_empty(),
+            "{what}, run {i}: the kernel misses the budget on {k:?}, the twin does not"
+        );
+        assert!(
+            k.iter().all(|r| t.contains(r)),
+            "{what}, run {i}: kernel {k:?}, twin {t:?}"
+        );
+        for o in [&kernel[i], &twin[i]] {
+            if let Err(v) = budget::check_with(m, o, &exact[i], true) {
+                panic!("{what}, run {i}: beyond the shifted-switch allowance: {v:#?}");
+            }
+        }
+        open_item += 1;
+    }
+    open_item
+}
+
+/// Kernel f32 against the CPU twin f32 and against the f64 lockstep run, on
+/// both paper sweeps and on 256 random points of the grid ranges.
+#[test]
+fn kernel_matches_twin_and_budget() {
+    let Some(g) = gpu(Precision::F32) else { return };
+    let mut sets = vec![
+        ("paper upshift", plan_models("paper-upshift-bbd.toml")),
+        ("paper downshift", plan_models("paper-downshift-bbd.toml")),
+    ];
+    sets.push(("upshift grid", random_points("upshift-grid.toml", 128, 11)));
+    sets.push((
+        "downshift grid",
+        random_points("downshift-grid.toml", 128, 12),
+    ));
+    for (what, models) in &sets {
+        let k = g.run(models, &|_| {});
+        let twin = lockstep::run(models, Precision::F32).unwrap();
+        let exact = lockstep::run(models, Precision::F64).unwrap();
+        let same = k.iter().zip(&twin).filter(|(a, b)| a == b).count();
+        eprintln!(
+            "{what}: {same} of {} runs bit-identical to the CPU twin",
+            models.len()
+        );
+        check_all(models, &k, &twin, &format!("{what}, kernel vs twin"));
+        let open = check_against_f64(models, &k, &twin, &exact, what);
+        eprintln!("{what}: {open} runs of the budget's open item (the twin's too)");
+        // The open item is rare: at most 1 % of the runs.
+        assert!(open * 100 <= models.len(), "{what}: {open} runs");
+    }
+}
+
+/// `no_lock` and `non_finite` come back from the kernel as from the CPU.
+#[test]
+fn kernel_statuses() {
+    let Some(g) = gpu(Precision::F32) else { return };
+    let model = |o: &str| {
+        let mut p = Params::default();
+        p.apply_override(o).unwrap();
+        Model::new(p).unwrap()
+    };
+    let models = [model("clutch.pressure_max=2e5"), model("sim.dt=0.1")];
+    for (m, status) in models.iter().zip([Status::NoLock, Status::NonFinite]) {
+        let k = g.run(std::slice::from_ref(m), &|_| {}).remove(0);
+        let cpu = lockstep::run(std::slice::from_ref(m), Precision::F32)
+            .unwrap()
+            .remove(0);
+        assert_eq!(k.status, status);
+        assert_eq!(cpu.status, status);
+        assert_eq!(
+            k.responses.iter().map(Option::is_some).collect::<Vec<_>>(),
+            cpu.responses
+                .iter()
+                .map(Option::is_some)
+                .collect::<Vec<_>>()
+        );
+    }
+}
+
+/// A batch split over parts of 7 runs (several buffers and dispatches) gives
+/// the bits of the same batch in one part.
+#[test]
+fn split_batch_equals_one_batch() {
+    let Some(k) = kernel(Precision::F32) else {
+        return;
+    };
+    let models = random_points("upshift-grid.toml", 30, 5);
+    let small = GpuLockstep::with_parts(k, 7);
+    let split = small.run(&models, &|_| {});
+    let whole = gpu(Precision::F32).unwrap().run(&models, &|_| {});
+    assert_eq!(split, whole);
+}
+
+/// The f64 kernel (where the adapter has SHADER_F64) against the f64 CPU twin:
+/// the f32 budget with f64's unit roundoff (× 2⁻²⁹), event times on the same step.
+#[test]
+fn f64_kernel_matches_twin() {
+    let Some(g) = gpu(Precision::F64) else { return };
+    let models = random_points("upshift-grid.toml", 32, 9);
+    let k = g.run(&models, &|_| {});
+    let twin = lockstep::run(&models, Precision::F64).unwrap();
+    let cat = shiftsweep::metrics::catalogue();
+    let scale = f64::EPSILON / f64::from(f32::EPSILON);
+    for ((m, a), b) in models.iter().zip(&k).zip(&twin) {
+        assert_eq!(a.status, b.status);
+        for (r, (x, y)) in cat.iter().zip(a.responses.iter().zip(&b.responses)) {
+            match (x, y, r) {
+                (_, _, Response::Event { event, .. }) if *event < 4 => {
+                    assert_eq!(x, y, "{}", r.name())
+                }
+                (Some(x), Some(y), _) => {
+                    let tol = budget::f32_tolerance(m, *r, *y, false) * scale;
+                    assert!(
+                        (x - y).abs() <= tol,
+                        "{}: {x} vs {y} (tolerance {tol:e})",
+                        r.name()
+                    );
+                }
+                _ => assert_eq!(x, y, "{}", r.name()),
+            }
+        }
+    }
+}
