@@ -15,6 +15,7 @@ pub mod optimize;
 pub mod pipeline;
 pub mod report;
 pub mod rsm;
+pub mod sensitivity;
 pub mod suggest;
 pub mod sweep;
 pub mod validate;
