@@ -203,11 +203,10 @@ fn validate_paper_sweeps() {
     );
 }
 
-/// `validate` exits 1 where the tolerance is broken: the same sweep at a step
-/// four times the one its tolerances were derived at... is still judged at
-/// its own dt, so a broken backend is simulated by a coarse step that RK4 cannot
-/// follow (dt = 20 ms against the ~30 Hz shaft modes), where the lockstep run
-/// and the adaptive reference part ways.
+/// `validate` exits 1 when the backend disagrees with the reference: at
+/// dt = 10 ms RK4 is unstable on the drivetrain's stiff shaft modes and every
+/// lockstep run ends `non_finite`, while the adaptive reference runs fine, so
+/// the statuses differ and the responses are missing on one side.
 #[test]
 fn validate_fails_out_of_tolerance() {
     let dir = tempfile::tempdir().unwrap();
@@ -231,7 +230,12 @@ fn validate_fails_out_of_tolerance() {
         stderr(&o),
         String::from_utf8_lossy(&o.stdout)
     );
-    assert!(String::from_utf8_lossy(&o.stdout).contains("FAIL"));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("FAIL"), "{text}");
+    assert!(
+        text.contains("status non_finite on the backend, ok on the reference"),
+        "{text}"
+    );
 }
 
 #[test]
