@@ -9,6 +9,7 @@ pub mod backend;
 pub mod bench;
 pub mod gpu;
 pub mod integrate;
+pub mod map;
 pub mod metrics;
 pub mod model;
 pub mod optimize;

@@ -17,12 +17,16 @@ use shiftsweep::optimize::pattern;
 use shiftsweep::optimize::simulator::Simulator;
 use shiftsweep::optimize::surrogate::Surfaces;
 use shiftsweep::pipeline::{self, On, PipelineError};
+use shiftsweep::report::figures::{Recording, run_picture};
 use shiftsweep::report::{self, AtomicFile, TraceWriter};
 use shiftsweep::rsm::{self, ModelChoice, data::Data, terms::Order};
 use shiftsweep::sweep::SweepPlan;
 use shiftsweep::sweep::merge::{self, MergeError};
 use shiftsweep::sweep::run::{self as sweep_run, RunError, Shard};
 use shiftsweep::{bench, validate};
+
+#[path = "cli/explore.rs"]
+mod explore;
 
 #[derive(Parser)]
 #[command(
@@ -56,6 +60,12 @@ enum Command {
     Validate(ValidateArgs),
     /// Throughput of the GPU and CPU backends on one plan: runs/s and RK4 steps/s.
     Bench(BenchArgs),
+    /// Heatmaps of every response over every pair of factors of a grid sweep,
+    /// with gradients and the most influential factor (PNG, slice CSV).
+    Map(explore::MapArgs),
+    /// First-order and total Sobol' indices of every response (Saltelli's
+    /// scheme on the simulator, and on the fitted surfaces).
+    Sensitivity(explore::SensitivityArgs),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
 }
@@ -237,14 +247,63 @@ struct RunArgs {
     #[arg(long, value_name = "DIR")]
     out_dir: PathBuf,
     #[command(flatten)]
+    running: Running,
+}
+
+/// How a command runs the sweep it needs.
+#[derive(clap::Args)]
+struct Running {
+    #[command(flatten)]
     device: DeviceArgs,
     #[arg(long, value_enum, default_value = "f32")]
     precision: PrecisionArg,
-    /// Continue an interrupted sweep (DIR/results.csv.partial).
+    /// Continue an interrupted sweep from its .partial file.
     #[arg(long)]
     resume: bool,
+    /// No progress bar or summary lines.
     #[arg(long)]
     quiet: bool,
+}
+
+impl Running {
+    fn backend(&self) -> Result<Box<dyn Backend>, Failure> {
+        make_backend(&self.device, self.precision)
+    }
+
+    fn options(&self) -> sweep_run::Options {
+        sweep_run::Options {
+            shard: None,
+            resume: self.resume,
+            progress: !self.quiet,
+            chunk: None,
+        }
+    }
+
+    /// `name: N runs on cpu (adapter), f32` on stderr, unless quiet.
+    fn announce(&self, plan: &SweepPlan, backend: &dyn Backend) {
+        if !self.quiet {
+            eprintln!(
+                "{}: {} runs on {} ({}), {}",
+                plan.name,
+                plan.runs(),
+                backend.name(),
+                backend.adapter(),
+                backend.precision().name()
+            );
+        }
+    }
+
+    /// Runs every point of `plan` into the results CSV `out`.
+    fn sweep(
+        &self,
+        plan: &SweepPlan,
+        backend: &dyn Backend,
+        out: &std::path::Path,
+    ) -> Result<(), Failure> {
+        self.announce(plan, backend);
+        sweep_run::run(plan, backend, &self.options(), out).map_err(sweep_failure)?;
+        Ok(())
+    }
 }
 
 #[derive(clap::Args)]
@@ -316,6 +375,10 @@ struct SimulateArgs {
     /// Keep every N-th sample in the trace.
     #[arg(long, default_value_t = 10, value_name = "N")]
     every: usize,
+    /// Draws the main signals over time as PNG (windows shaded, clutch
+    /// events marked).
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
     /// Prints `{"status": ..., "responses": {...}}`.
     #[arg(long)]
     json: bool,
@@ -372,14 +435,34 @@ fn simulate(args: &SimulateArgs) -> Result<(), Failure> {
         ),
         None => None,
     };
+    if let Some(path) = &args.plot {
+        make_out_dir(path)?;
+    }
+    let mut recording = args.plot.as_ref().map(|_| Recording::new(&model.params));
     let outcome = integrate::simulate(&model, method, &mut |k, s| {
         if let Some(t) = trace.as_mut() {
             t.sample(k, s);
+        }
+        if let Some(r) = recording.as_mut() {
+            r.sample(k, s);
         }
     });
     if let (Some(t), Some(path)) = (trace, &args.trace) {
         t.commit()
             .with_context(|| format!("{}: cannot write the trace", path.display()))?;
+    }
+    if let (Some(r), Some(path)) = (recording, &args.plot) {
+        let integrator = match args.integrator {
+            IntegratorArg::Rk4 => format!("rk4 {}", precision(args.precision).name()),
+            IntegratorArg::Reference => "reference".into(),
+        };
+        run_picture(
+            path,
+            &format!("simulate ({integrator})"),
+            &model.params,
+            &r,
+            &outcome,
+        )?;
     }
     if args.json {
         println!(
@@ -444,6 +527,14 @@ fn make_out_dir(out: &std::path::Path) -> Result<(), Failure> {
     }
 }
 
+/// A resume that does not fit is bad input; a file that cannot be written is not.
+fn sweep_failure(e: RunError) -> Failure {
+    match e {
+        RunError::Resume { .. } => bad(e),
+        RunError::Io { .. } => Failure::from(e),
+    }
+}
+
 fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec).map_err(bad)?;
     make_out_dir(&args.out)?;
@@ -465,10 +556,7 @@ fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         );
     }
     let summary =
-        sweep_run::run(&plan, backend.as_ref(), &opts, &args.out).map_err(|e| match e {
-            RunError::Resume { .. } => bad(e),
-            RunError::Io { .. } => Failure::from(e),
-        })?;
+        sweep_run::run(&plan, backend.as_ref(), &opts, &args.out).map_err(sweep_failure)?;
     if !args.quiet {
         eprintln!(
             "{}: {} rows ({} computed) in {:.2} s, {:.0} runs/s, {:.3e} steps/s",
@@ -596,24 +684,10 @@ fn run_job(args: &RunArgs) -> Result<(), Failure> {
             })
             .collect::<Result<_, Failure>>()?,
     };
-    let backend = make_backend(&args.device, args.precision)?;
-    let opts = sweep_run::Options {
-        shard: None,
-        resume: args.resume,
-        progress: !args.quiet,
-        chunk: None,
-    };
+    let backend = args.running.backend()?;
+    let opts = args.running.options();
     for (plan, dir) in &plans {
-        if !args.quiet {
-            eprintln!(
-                "{}: {} runs on {} ({}), {}",
-                plan.name,
-                plan.runs(),
-                backend.name(),
-                backend.adapter(),
-                backend.precision().name()
-            );
-        }
+        args.running.announce(plan, backend.as_ref());
         let written = pipeline::run(plan, backend.as_ref(), &opts, dir).map_err(pipeline_error)?;
         for s in &written.strategies {
             let x: Vec<String> = plan
@@ -646,7 +720,7 @@ fn run_job(args: &RunArgs) -> Result<(), Failure> {
                 values.join(", ")
             );
         }
-        if !args.quiet {
+        if !args.running.quiet {
             let files: Vec<String> = written
                 .files
                 .iter()
@@ -886,6 +960,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run_job(args),
         Command::Validate(args) => validate(args),
         Command::Bench(args) => bench(args),
+        Command::Map(args) => explore::map_command(args),
+        Command::Sensitivity(args) => explore::sensitivity_command(args),
         Command::Keys => {
             keys();
             Ok(())

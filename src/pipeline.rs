@@ -8,15 +8,21 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use crate::backend::Backend;
+use crate::integrate::{self, Method};
+use crate::map::lattice::Lattice;
+use crate::map::{self, MapError};
 use crate::metrics::{Outcome, response_names};
+use crate::model::Model;
 use crate::optimize::objective::Objective;
 use crate::optimize::pareto;
 use crate::optimize::pattern::{self, Found};
 use crate::optimize::simulator::{self, Simulator};
 use crate::optimize::surrogate::{self, Fitted, Surfaces};
 use crate::optimize::{Optimum, Solution};
+use crate::report::figures::{self, Recording};
+use crate::report::plot::PlotError;
 use crate::report::{self, AtomicFile};
-use crate::rsm::data::{Data, DataError};
+use crate::rsm::data::{Data, DataError, Table};
 use crate::sweep::SweepPlan;
 use crate::sweep::run::{self as sweep_run, RunError};
 
@@ -282,6 +288,10 @@ pub enum PipelineError {
     Data(#[from] DataError),
     #[error(transparent)]
     Objective(#[from] ObjectiveError),
+    #[error(transparent)]
+    Map(#[from] MapError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -297,10 +307,104 @@ pub struct Written {
     pub strategies: Vec<Strategy>,
 }
 
+/// The pictures of `run`: DIR/maps (the grid's maps for a grid sweep, else
+/// the surfaces', with the optima marked) and DIR/plots/<strategy>.png (each
+/// strategy over time). Returns (maps and slice CSVs, strategy pictures).
+fn pictures(
+    plan: &SweepPlan,
+    backend: &dyn Backend,
+    surfaces: &Surfaces,
+    strategies: &[Strategy],
+    results: &Path,
+    dir: &Path,
+) -> Result<(Vec<PathBuf>, Vec<PathBuf>), PipelineError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| PipelineError::Io { path, source }
+    };
+    let maps_dir = dir.join("maps");
+    let plots_dir = dir.join("plots");
+    for d in [&maps_dir, &plots_dir] {
+        std::fs::create_dir_all(d).map_err(io(d))?;
+    }
+    let maps = match Lattice::of(plan) {
+        Ok(lattice) => {
+            let names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
+            let all = response_names();
+            let columns: Vec<String> = plan.responses.iter().map(|&r| all[r].clone()).collect();
+            let table = Table::read(results, &names, &columns)?;
+            let (fields, _) = lattice.fields(&table).map_err(|message| {
+                PipelineError::Data(DataError::Meta {
+                    file: results.to_path_buf(),
+                    name: "grid".into(),
+                    message,
+                })
+            })?;
+            let fixed = map::mid_levels(plan, &lattice);
+            map::grid_maps(plan, &lattice, &fields, &fixed, &maps_dir)?
+        }
+        Err(_) => {
+            let optima: Vec<map::Optimum> = strategies
+                .iter()
+                .filter(|s| s.status() == "optimum")
+                .map(|s| map::Optimum {
+                    name: s.name.clone(),
+                    x: s.x.clone(),
+                })
+                .collect();
+            let at = optima.first().map(|o| o.x.clone()).unwrap_or_else(|| {
+                plan.factors
+                    .iter()
+                    .map(|f| 0.5 * (f.low + f.high))
+                    .collect()
+            });
+            let mut files = Vec::new();
+            for axes in map::pairs(plan.factors.len()) {
+                let s = map::surface_slice(plan, surfaces, axes, &at);
+                files.extend(map::write_slice(
+                    plan,
+                    &s,
+                    &optima,
+                    "fitted surface",
+                    &maps_dir,
+                )?);
+            }
+            files
+        }
+    };
+    let mut traces = Vec::new();
+    for s in strategies {
+        let Some(model) = plan.params_at(&s.x).ok().and_then(|p| Model::new(p).ok()) else {
+            continue;
+        };
+        let mut rec = Recording::new(&model.params);
+        let outcome = integrate::simulate(&model, Method::Rk4(backend.precision()), &mut |k, y| {
+            rec.sample(k, y)
+        });
+        let x: Vec<String> = plan
+            .factors
+            .iter()
+            .zip(&s.x)
+            .map(|(f, v)| format!("{} = {}", f.name, report::sig(*v, 5)))
+            .collect();
+        let path = plots_dir.join(format!("{}.png", s.name));
+        figures::run_picture(
+            &path,
+            &format!("{} {} ({})", plan.name, s.name, x.join(", ")),
+            &model.params,
+            &rec,
+            &outcome,
+        )?;
+        traces.push(path);
+    }
+    Ok((maps, traces))
+}
+
 /// The main job: the sweep into DIR/results.csv (and its meta), every
 /// response fitted (fits.json, anova.md), every objective optimised on the
-/// surfaces and simulated with the baseline (optimum.csv, report.md). Each
-/// file appears whole or not at all.
+/// surfaces and simulated with the baseline (optimum.csv), the pictures
+/// (maps/, plots/) and report.md embedding them. Each file appears whole or
+/// not at all.
 pub fn run(
     plan: &SweepPlan,
     backend: &dyn Backend,
@@ -340,10 +444,35 @@ pub fn run(
         )?);
     }
     write("optimum.csv", report::optimum::csv(plan, &strategies))?;
-    write(
-        "report.md",
-        report::optimum::markdown(plan, &fits, &strategies, &sweep),
-    )?;
+    let (maps, traces) = pictures(plan, backend, &surfaces, &strategies, &results, dir)?;
+    let relative =
+        |p: &PathBuf| -> String { p.strip_prefix(dir).unwrap_or(p).display().to_string() };
+    let png = |p: &&PathBuf| p.extension().is_some_and(|e| e == "png");
+    let caption = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut md = report::optimum::markdown(plan, &fits, &strategies, &sweep);
+    md.push_str(&figures::markdown_section(
+        "Strategies over time",
+        "Each strategy simulated (f64 RK4): the main signals, the response windows shaded, the clutch events marked.",
+        &traces.iter().map(|p| (caption(p), relative(p))).collect::<Vec<_>>(),
+    ));
+    md.push_str(&figures::markdown_section(
+        "Response maps",
+        if plan.design.kind() == "grid" {
+            "The simulated grid over every pair of factors, the others at the level nearest mid-range; each objective's best grid point marked. The slices' data and gradients are in maps/slice-*.csv."
+        } else {
+            "The fitted surfaces over every pair of factors, the others at the first objective's optimum (mid-range without one); each optimum marked. The slices' data are in maps/slice-*.csv."
+        },
+        &maps.iter().filter(png).map(|p| (caption(p), relative(p))).collect::<Vec<_>>(),
+    ));
+    files.extend(traces);
+    files.extend(maps);
+    let path = dir.join("report.md");
+    AtomicFile::write(&path, md.as_bytes()).map_err(io(&path))?;
+    files.push(path);
     Ok(Written {
         files,
         sweep,

@@ -83,6 +83,27 @@ fn check_pipeline(dir: &Path, objectives: &[&str]) {
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     let fits: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("fits.json")).unwrap()).unwrap();
+    // The pictures report.md embeds exist: one per strategy over time, and
+    // a surface map per response and factor pair.
+    let pictures: Vec<&str> = md
+        .lines()
+        .filter_map(|l| l.strip_prefix("![")?.split_once("](")?.1.strip_suffix(')'))
+        .collect();
+    for p in &pictures {
+        assert!(dir.join(p).is_file(), "{}: {p} missing", dir.display());
+    }
+    for strategy in std::iter::once("baseline").chain(objectives.iter().copied()) {
+        assert!(
+            pictures.contains(&format!("plots/{strategy}.png").as_str()),
+            "{strategy}"
+        );
+    }
+    let maps = pictures
+        .iter()
+        .filter(|p| p.starts_with("maps/map-"))
+        .count();
+    let responses = fits["fits"].as_array().unwrap().len();
+    assert_eq!(maps, 3 * responses, "three factor pairs per response");
     let anova = std::fs::read_to_string(dir.join("anova.md")).unwrap();
     for f in fits["fits"].as_array().unwrap() {
         let name = f["response"].as_str().unwrap();

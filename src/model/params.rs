@@ -187,6 +187,14 @@ pub fn all_keys() -> impl Iterator<Item = &'static str> {
         .chain(WINDOW_KEYS.iter().copied())
 }
 
+/// The unit of a scalar key: the last comma-separated part of its
+/// description, up to any remark ("m/s (hover = 0)" → "m/s"); `None` for a
+/// dimensionless key or an unknown one.
+pub fn key_unit(key: &str) -> Option<&'static str> {
+    let (_, _, doc) = SCALAR_KEYS.iter().find(|(k, _, _)| *k == key)?;
+    doc.rsplit_once(", ")?.1.split_whitespace().next()
+}
+
 /// The known key nearest to `key` (Jaro–Winkler on the dotted name), if any is close.
 pub fn nearest_key(key: &str) -> Option<String> {
     crate::suggest::nearest(key, all_keys())
@@ -381,6 +389,14 @@ fn flatten<'a>(prefix: &str, table: &'a toml::Table, out: &mut Vec<(String, &'a 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn units_come_from_the_descriptions() {
+        assert_eq!(key_unit("schedule.up.fue2.start"), Some("s"));
+        assert_eq!(key_unit("clutch.pressure_max"), Some("Pa"));
+        assert_eq!(key_unit("schedule.up.hyd.steepness"), None);
+        assert_eq!(key_unit("no.such.key"), None);
+    }
 
     #[test]
     fn defaults_are_valid() {

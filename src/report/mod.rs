@@ -1,4 +1,5 @@
-//! Output formats: aligned tables, JSON and CSV for responses and traces.
+//! Output formats: aligned tables, JSON and CSV for responses and traces,
+//! PNG pictures.
 //! Files are written beside their destination and renamed into place when
 //! complete, so a failure never leaves half a file.
 
@@ -7,9 +8,12 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 pub mod check;
+pub mod figures;
 pub mod fit;
 pub mod optimum;
+pub mod plot;
 pub mod results;
+pub mod sensitivity;
 
 use serde_json::{Map, Value, json};
 
@@ -29,6 +33,17 @@ pub fn sig(x: f64, sig: usize) -> String {
     }
     let decimals = (sig as i32 - 1 - mag).max(0) as usize;
     format!("{x:.decimals$}")
+}
+
+/// `x` to five significant digits, trailing zeros dropped (10.5, 12.478, 13),
+/// for titles and labels.
+pub fn short(x: f64) -> String {
+    let s = sig(x, 5);
+    if s.contains('.') && !s.contains('e') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// A float in shortest round-trip form (Rust's `{:?}`), for CSV and tables.

@@ -93,70 +93,27 @@ impl Data {
         response: &str,
         include_failed: bool,
     ) -> Result<Data, DataError> {
-        if factors.is_empty() {
-            return Err(DataError::NoFactors);
-        }
-        let file = path.to_path_buf();
-        let read = |source| DataError::Read {
-            file: file.clone(),
-            source,
-        };
-        let mut reader = csv::Reader::from_path(path).map_err(read)?;
-        let headers = reader.headers().map_err(read)?.clone();
-        let column = |name: &str| {
-            headers
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| DataError::NoColumn {
-                    file: file.clone(),
-                    name: name.to_string(),
-                    suggestion: crate::suggest::nearest(name, headers.iter()),
-                })
-        };
-        let factor_cols: Vec<usize> = factors
-            .iter()
-            .map(|f| column(f))
-            .collect::<Result<_, _>>()?;
-        let response_col = column(response)?;
-        let status_col = headers.iter().position(|h| h == "status");
-
+        let table = Table::read(path, factors, &[response.to_string()])?;
+        let d = factors.len();
         let (mut x, mut y, mut failed, mut missing) = (Vec::new(), Vec::new(), 0, 0);
-        let mut record = csv::StringRecord::new();
-        while reader.read_record(&mut record).map_err(read)? {
-            let line = record.position().map_or(0, |p| p.line());
-            let number = |col: usize| -> Result<f64, DataError> {
-                let cell = record.get(col).unwrap_or("");
-                cell.trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| DataError::NotANumber {
-                        file: file.clone(),
-                        line,
-                        column: headers[col].to_string(),
-                        value: cell.to_string(),
-                    })
-            };
-            let ok = status_col.is_none_or(|c| record.get(c) == Some("ok"));
-            if !ok {
+        for (i, cell) in table.columns[0].iter().enumerate() {
+            if !table.ok(i) {
                 failed += 1;
                 if !include_failed {
                     continue;
                 }
             }
-            if record.get(response_col).is_none_or(|c| c.trim().is_empty()) {
+            let Some(v) = cell else {
                 missing += 1;
                 continue;
-            }
-            for &c in &factor_cols {
-                x.push(number(c)?);
-            }
-            y.push(number(response_col)?);
+            };
+            x.extend_from_slice(&table.x[i * d..(i + 1) * d]);
+            y.push(*v);
         }
-
+        let file = path.to_path_buf();
         let (coding, coding_source) = match read_meta_coding(path, factors)? {
             Some(c) => (c, "meta"),
-            None => (data_range(&x, factors.len()), "data"),
+            None => (data_range(&x, d), "data"),
         };
         for (j, c) in coding.iter().enumerate() {
             if c.high <= c.low {
@@ -176,6 +133,105 @@ impl Data {
             missing,
             coding_source,
         })
+    }
+}
+
+/// Columns of a results CSV in memory: every row's factors and status, and
+/// the response columns asked for (`None` for an empty cell).
+#[derive(Clone, Debug)]
+pub struct Table {
+    pub factors: Vec<String>,
+    /// Row-major: `x[i·d + j]` is factor j of row i.
+    pub x: Vec<f64>,
+    /// Each row's status; empty when the file has no status column.
+    pub status: Vec<String>,
+    /// One column per response asked for, in that order.
+    pub columns: Vec<Vec<Option<f64>>>,
+}
+
+impl Table {
+    /// Reads the named columns of every row; a cell that is not a finite
+    /// number is an error naming its line and column.
+    pub fn read(path: &Path, factors: &[String], responses: &[String]) -> Result<Table, DataError> {
+        if factors.is_empty() {
+            return Err(DataError::NoFactors);
+        }
+        let file = path.to_path_buf();
+        let read = |source| DataError::Read {
+            file: file.clone(),
+            source,
+        };
+        let mut reader = csv::Reader::from_path(path).map_err(read)?;
+        let headers = reader.headers().map_err(read)?.clone();
+        let column = |name: &String| {
+            headers
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| DataError::NoColumn {
+                    file: file.clone(),
+                    name: name.clone(),
+                    suggestion: crate::suggest::nearest(name, headers.iter()),
+                })
+        };
+        let factor_cols: Vec<usize> = factors.iter().map(column).collect::<Result<_, _>>()?;
+        let response_cols: Vec<usize> = responses.iter().map(column).collect::<Result<_, _>>()?;
+        let status_col = headers.iter().position(|h| h == "status");
+        let mut table = Table {
+            factors: factors.to_vec(),
+            x: Vec::new(),
+            status: Vec::new(),
+            columns: vec![Vec::new(); responses.len()],
+        };
+        let mut record = csv::StringRecord::new();
+        while reader.read_record(&mut record).map_err(read)? {
+            let line = record.position().map_or(0, |p| p.line());
+            let number = |col: usize| -> Result<Option<f64>, DataError> {
+                let cell = record.get(col).unwrap_or("").trim();
+                if cell.is_empty() {
+                    return Ok(None);
+                }
+                cell.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .map(Some)
+                    .ok_or_else(|| DataError::NotANumber {
+                        file: file.clone(),
+                        line,
+                        column: headers[col].to_string(),
+                        value: cell.to_string(),
+                    })
+            };
+            for &c in &factor_cols {
+                let v = number(c)?.ok_or_else(|| DataError::NotANumber {
+                    file: file.clone(),
+                    line,
+                    column: headers[c].to_string(),
+                    value: String::new(),
+                })?;
+                table.x.push(v);
+            }
+            if let Some(c) = status_col {
+                table.status.push(record.get(c).unwrap_or("").to_string());
+            }
+            for (out, &c) in table.columns.iter_mut().zip(&response_cols) {
+                out.push(number(c)?);
+            }
+        }
+        Ok(table)
+    }
+
+    pub fn rows(&self) -> usize {
+        self.x.len() / self.factors.len()
+    }
+
+    pub fn row(&self, i: usize) -> &[f64] {
+        let d = self.factors.len();
+        &self.x[i * d..(i + 1) * d]
+    }
+
+    /// Whether row `i`'s status is `ok` (every row is, without a status column).
+    pub fn ok(&self, i: usize) -> bool {
+        self.status.get(i).is_none_or(|s| s == "ok")
     }
 }
 

@@ -91,6 +91,20 @@ impl SweepPlan {
         })
     }
 
+    /// The same sweep over another design, named `name`; its hash is the
+    /// file's hash with the design folded in, so resuming one never picks up
+    /// the other's rows.
+    pub fn with_design(&self, name: &str, design: DesignSpec) -> Result<SweepPlan, String> {
+        let hash = format!(
+            "{:x}",
+            Sha256::digest(format!("{} {name} {design:?}", self.hash).as_bytes())
+        );
+        let mut spec = self.spec.clone();
+        spec.name = name.to_string();
+        spec.design = design;
+        SweepPlan::new(spec, hash)
+    }
+
     /// Validates a parsed spec; errors name the entry.
     pub fn new(spec: SweepSpec, hash: String) -> Result<SweepPlan, String> {
         let mut base = Params::default();
@@ -339,6 +353,25 @@ fn points(d: &DesignSpec, factors: &[Factor]) -> Result<Vec<Vec<f64>>, String> {
                 return Err(format!("[design] samples: {n} exceeds 2^32"));
             }
             design::sobol(k, n, seed)
+        }
+        DesignSpec::Saltelli { samples, seed } => {
+            if 2 * k > design::SOBOL_MAX_DIMS {
+                return Err(format!(
+                    "[design] saltelli: at most {} factors",
+                    design::SOBOL_MAX_DIMS / 2
+                ));
+            }
+            let seed = u32::try_from(*seed)
+                .map_err(|_| format!("[design] seed: {seed} must be below 2^32"))?;
+            let n = count("samples", *samples)?;
+            if n.checked_mul(k + 2).is_none_or(|r| r > u32::MAX as usize) {
+                return Err(format!("[design] samples: {n}·(d + 2) runs exceed 2^32"));
+            }
+            // The scheme's unit cube [0, 1)^d in coded units.
+            crate::sensitivity::design(k, n, seed)
+                .into_iter()
+                .map(|p| p.into_iter().map(|u| 2.0 * u - 1.0).collect())
+                .collect()
         }
     };
     Ok(coded

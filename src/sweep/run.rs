@@ -209,7 +209,7 @@ pub fn run(
     let p = &plan.base;
     let meta = json!({
         "spec": { "name": plan.name, "hash": plan.hash },
-        "design": design_name(plan),
+        "design": plan.design.kind(),
         "factors": plan.factors.iter().map(|f| json!({"name": f.name, "key": f.key, "low": f.low, "high": f.high})).collect::<Vec<_>>(),
         "model": params_json(p),
         "runs": plan.runs(),
@@ -240,18 +240,6 @@ pub fn run(
         runs_per_s,
         meta,
     })
-}
-
-fn design_name(plan: &SweepPlan) -> &'static str {
-    use super::spec::DesignSpec::*;
-    match plan.design {
-        Table { .. } => "table",
-        Grid { .. } => "grid",
-        Bbd { .. } => "bbd",
-        Ccd { .. } => "ccd",
-        Lhs { .. } => "lhs",
-        Sobol { .. } => "sobol",
-    }
 }
 
 /// The meta file of a finished `out` written by this very sweep, shard,

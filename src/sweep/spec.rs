@@ -163,6 +163,28 @@ pub enum DesignSpec {
         #[serde(default)]
         seed: u64,
     },
+    /// Saltelli's scheme for Sobol' indices: `samples`·(d + 2) runs, in the
+    /// order A, B, A_B^(1), …, A_B^(d) (see `sensitivity::design`).
+    Saltelli {
+        samples: i64,
+        #[serde(default)]
+        seed: u64,
+    },
+}
+
+impl DesignSpec {
+    /// The `kind` as written in the file.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            DesignSpec::Table { .. } => "table",
+            DesignSpec::Grid { .. } => "grid",
+            DesignSpec::Bbd { .. } => "bbd",
+            DesignSpec::Ccd { .. } => "ccd",
+            DesignSpec::Lhs { .. } => "lhs",
+            DesignSpec::Sobol { .. } => "sobol",
+            DesignSpec::Saltelli { .. } => "saltelli",
+        }
+    }
 }
 
 fn default_center() -> i64 {

@@ -12,8 +12,10 @@
 //! - total, Jansen's (1999), which they recommend too:
 //!   S_Ti = (1/2N) Σ_j (f_A(j) − f_ABi(j))² / V.
 //!
-//! Not yet wired to the simulator: the `sensitivity` command of issue 7 will
-//! run [`design`]'s points through a backend.
+//! [`study`] runs the scheme of a sweep's factors on a backend (and on its
+//! fitted surfaces) for the `sensitivity` command.
+
+pub mod study;
 
 use rand::{Rng, SeedableRng};
 
@@ -130,6 +132,20 @@ pub fn indices(y: &[f64], d: usize, n: usize, resamples: usize, seed: u64) -> Ve
         .collect()
 }
 
+/// The outputs of the scheme's rows j whose d + 2 runs all have a value
+/// (a failed run or a missing event drops its row j from A, B and every
+/// A_B^(i) alike, so the rest is still a valid scheme), and their number.
+pub fn complete(y: &[Option<f64>], d: usize, n: usize) -> (Vec<f64>, usize) {
+    assert_eq!(y.len(), n * (d + 2), "one output per point of the design");
+    let keep: Vec<usize> = (0..n)
+        .filter(|&j| (0..d + 2).all(|b| y[b * n + j].is_some()))
+        .collect();
+    let out = (0..d + 2)
+        .flat_map(|b| keep.iter().map(move |&j| y[b * n + j].expect("kept")))
+        .collect();
+    (out, keep.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -195,6 +211,25 @@ mod tests {
         // both estimators and their whole intervals are exactly 0.
         assert_eq!((got[3].s1, got[3].st), (0.0, 0.0));
         assert_eq!((got[3].s1_ci, got[3].st_ci), ([0.0; 2], [0.0; 2]));
+    }
+
+    #[test]
+    fn incomplete_rows_leave_every_block() {
+        // d = 1, n = 3: blocks A, B, A_B^(1); row 1 loses its B run.
+        let y = [
+            Some(1.0),
+            Some(2.0),
+            Some(3.0),
+            Some(4.0),
+            None,
+            Some(6.0),
+            Some(7.0),
+            Some(8.0),
+            Some(9.0),
+        ];
+        let (kept, n) = complete(&y, 1, 3);
+        assert_eq!(n, 2);
+        assert_eq!(kept, vec![1.0, 3.0, 4.0, 6.0, 7.0, 9.0]);
     }
 
     #[test]

@@ -1,0 +1,445 @@
+//! Response maps over every pair of factors, the other factors held fixed:
+//! of a grid sweep's results (with local sensitivity: central-difference
+//! gradients and the most influential factor at every point), or of the
+//! fitted surfaces; each written as PNG heatmaps and the slice data as CSV.
+
+pub mod lattice;
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use crate::metrics::{Outcome, Precision, Status, catalogue, response_names};
+use crate::model::key_unit;
+use crate::optimize::objective::Objective;
+use crate::optimize::simulator;
+use crate::optimize::surrogate::Surfaces;
+use crate::report::plot::{self, Axes, Mark, PlotError};
+use crate::report::{AtomicFile, fmt_float, short};
+use crate::sweep::SweepPlan;
+use lattice::{Field, Lattice, partial};
+
+/// Levels per axis of a map of the fitted surfaces.
+pub const SURFACE_LEVELS: usize = 81;
+
+/// One slice: two factors on the axes, every other one fixed.
+#[derive(Clone, Debug)]
+pub struct Slice {
+    /// Factor indices of the x and y axes.
+    pub axes: [usize; 2],
+    /// Every factor's value on the slice (the axes' entries are unused).
+    pub at: Vec<f64>,
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    /// Per response (the plan's order): `values[i·ny + j]` at (xs[i], ys[j]).
+    pub values: Vec<Field>,
+    /// Per response, on a grid: the local sensitivity at every cell.
+    pub local: Vec<Local>,
+}
+
+/// Local sensitivity of one response over a slice.
+#[derive(Clone, Debug)]
+pub struct Local {
+    /// `gradient[k][c]`: ∂y/∂x_k at cell c, in the response's unit per
+    /// factor unit.
+    pub gradient: Vec<Field>,
+    /// The factor with the largest |∂y/∂x_k|·(high_k − low_k)/2 at each
+    /// cell: the change of y over half the factor's range at the local
+    /// slope, which puts factors of different units on one scale.
+    pub influential: Vec<Option<usize>>,
+}
+
+/// Every pair (a, b) with a < b, in order.
+pub fn pairs(d: usize) -> Vec<[usize; 2]> {
+    (0..d)
+        .flat_map(|a| (a + 1..d).map(move |b| [a, b]))
+        .collect()
+}
+
+/// The slice of a grid through the level indices `fixed` (the axes' entries
+/// are ignored), with the local sensitivity of every response.
+pub fn grid_slice(
+    plan: &SweepPlan,
+    lattice: &Lattice,
+    fields: &[Field],
+    axes: [usize; 2],
+    fixed: &[usize],
+) -> Slice {
+    let [a, b] = axes;
+    let (xs, ys) = (lattice.levels[a].clone(), lattice.levels[b].clone());
+    let cells: Vec<Vec<usize>> = (0..xs.len())
+        .flat_map(|i| (0..ys.len()).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            let mut m = fixed.to_vec();
+            m[a] = i;
+            m[b] = j;
+            m
+        })
+        .collect();
+    let half: Vec<f64> = plan
+        .factors
+        .iter()
+        .map(|f| 0.5 * (f.high - f.low))
+        .collect();
+    let values = fields
+        .iter()
+        .map(|y| cells.iter().map(|m| y[lattice.index(m)]).collect())
+        .collect();
+    let local = fields
+        .iter()
+        .map(|y| {
+            let gradient: Vec<Field> = (0..lattice.dims())
+                .map(|k| cells.iter().map(|m| partial(lattice, y, m, k)).collect())
+                .collect();
+            let influential = (0..cells.len())
+                .map(|c| {
+                    (0..lattice.dims())
+                        .filter_map(|k| gradient[k][c].map(|g| (k, (g * half[k]).abs())))
+                        .max_by(|p, q| p.1.total_cmp(&q.1))
+                        .map(|(k, _)| k)
+                })
+                .collect();
+            Local {
+                gradient,
+                influential,
+            }
+        })
+        .collect();
+    let at = fixed
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| lattice.levels[k][i])
+        .collect();
+    Slice {
+        axes,
+        at,
+        xs,
+        ys,
+        values,
+        local,
+    }
+}
+
+/// The slice of the fitted surfaces through `at` (actual units), on
+/// [`SURFACE_LEVELS`] levels per axis; `None` for a response without a
+/// surface.
+pub fn surface_slice(plan: &SweepPlan, surfaces: &Surfaces, axes: [usize; 2], at: &[f64]) -> Slice {
+    let levels = |k: usize| -> Vec<f64> {
+        let f = &plan.factors[k];
+        (0..SURFACE_LEVELS)
+            .map(|i| f.low + (f.high - f.low) * i as f64 / (SURFACE_LEVELS - 1) as f64)
+            .collect()
+    };
+    let (xs, ys) = (levels(axes[0]), levels(axes[1]));
+    let values = plan
+        .responses
+        .iter()
+        .map(|&r| {
+            let s = surfaces.get(r);
+            xs.iter()
+                .flat_map(|&x| ys.iter().map(move |&y| (x, y)))
+                .map(|(x, y)| {
+                    let mut p = at.to_vec();
+                    p[axes[0]] = x;
+                    p[axes[1]] = y;
+                    s.map(|s| s.predict(&p))
+                })
+                .collect()
+        })
+        .collect();
+    Slice {
+        axes,
+        at: at.to_vec(),
+        xs,
+        ys,
+        values,
+        local: Vec::new(),
+    }
+}
+
+/// The grid point that minimises an objective among the ok runs that meet
+/// its constraints: its level indices and the objective's value.
+pub fn grid_optimum(
+    lattice: &Lattice,
+    plan: &SweepPlan,
+    fields: &[Field],
+    objective: &Objective,
+) -> Option<(Vec<usize>, f64)> {
+    let n_catalogue = catalogue().len();
+    let mut best: Option<(usize, f64)> = None;
+    let mut m = vec![0; lattice.dims()];
+    for i in 0..lattice.len() {
+        let mut responses = vec![None; n_catalogue];
+        for (&r, f) in plan.responses.iter().zip(fields) {
+            responses[r] = f[i];
+        }
+        let outcome = Outcome {
+            status: Status::Ok,
+            responses,
+            precision: Precision::F64,
+        };
+        unflatten(lattice, i, &mut m);
+        let x: Vec<f64> = m
+            .iter()
+            .enumerate()
+            .map(|(k, &l)| lattice.levels[k][l])
+            .collect();
+        if let Some(c) = simulator::cost(objective, &x, &outcome)
+            && best.is_none_or(|(_, b)| c < b)
+        {
+            best = Some((i, c));
+        }
+    }
+    best.map(|(i, c)| {
+        unflatten(lattice, i, &mut m);
+        (m, objective.value(c))
+    })
+}
+
+/// The level indices of flat index `i`.
+fn unflatten(lattice: &Lattice, mut i: usize, m: &mut [usize]) {
+    for (k, l) in lattice.levels.iter().enumerate().rev() {
+        m[k] = i % l.len();
+        i /= l.len();
+    }
+}
+
+#[derive(Debug, Error)]
+pub enum MapError {
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// An objective's optimum to mark: its name and point (actual units).
+pub struct Optimum {
+    pub name: String,
+    pub x: Vec<f64>,
+}
+
+/// `tha (schedule.up.fue2.start), s`
+pub fn factor_label(plan: &SweepPlan, k: usize) -> String {
+    let f = &plan.factors[k];
+    match key_unit(&f.key) {
+        Some(u) => format!("{} ({}), {u}", f.name, f.key),
+        None => format!("{} ({})", f.name, f.key),
+    }
+}
+
+/// `up.engine_speed.overshoot, rad/s`
+pub fn response_label(r: usize) -> String {
+    format!("{}, {}", response_names()[r], catalogue()[r].unit())
+}
+
+/// The fixed factors of a slice, `thc = 10.5`, for titles.
+fn fixed_text(plan: &SweepPlan, s: &Slice) -> String {
+    let parts: Vec<String> = plan
+        .factors
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !s.axes.contains(k))
+        .map(|(k, f)| format!("{} = {}", f.name, short(s.at[k])))
+        .collect();
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", parts.join(", "))
+    }
+}
+
+/// The file stem of a map: `map-tha-thb-up.engine_speed.overshoot`.
+pub fn stem(kind: &str, plan: &SweepPlan, s: &Slice, r: usize) -> String {
+    format!(
+        "{kind}-{}-{}-{}",
+        plan.factors[s.axes[0]].name,
+        plan.factors[s.axes[1]].name,
+        response_names()[r]
+    )
+}
+
+/// Writes a slice: `map-<a>-<b>-<response>.png` for every response (and
+/// `influence-…png` on a grid), and `slice-<a>-<b>.csv`. `what` says what
+/// the values are ("simulated", "fitted surface"). Returns the files.
+pub fn write_slice(
+    plan: &SweepPlan,
+    s: &Slice,
+    optima: &[Optimum],
+    what: &str,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, MapError> {
+    let names = response_names();
+    let [a, b] = s.axes;
+    let axes = |title: String| Axes {
+        title,
+        x_label: factor_label(plan, a),
+        y_label: factor_label(plan, b),
+        xs: &s.xs,
+        ys: &s.ys,
+    };
+    // Optima at one point share a mark: `Ha, Hb optimum`.
+    let mut merged: Vec<Optimum> = Vec::new();
+    for o in optima {
+        match merged.iter_mut().find(|m| m.x == o.x) {
+            Some(m) => m.name = format!("{}, {}", m.name, o.name),
+            None => merged.push(Optimum {
+                name: o.name.clone(),
+                x: o.x.clone(),
+            }),
+        }
+    }
+    let marks: Vec<Mark> = merged
+        .iter()
+        .map(|o| {
+            let off: Vec<String> = plan
+                .factors
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| !s.axes.contains(k) && o.x[*k] != s.at[*k])
+                .map(|(k, f)| format!("{} = {}", f.name, short(o.x[k])))
+                .collect();
+            Mark {
+                x: o.x[a],
+                y: o.x[b],
+                label: if off.is_empty() {
+                    format!("{} optimum", o.name)
+                } else {
+                    format!("{} optimum ({})", o.name, off.join(", "))
+                },
+            }
+        })
+        .collect();
+    let mut files = Vec::new();
+    let fixed = fixed_text(plan, s);
+    for (ri, &r) in plan.responses.iter().enumerate() {
+        let path = dir.join(format!("{}.png", stem("map", plan, s, r)));
+        plot::heatmap(
+            &path,
+            &axes(format!("{} ({what}){fixed}", names[r])),
+            &s.values[ri],
+            &response_label(r),
+            &marks,
+        )?;
+        files.push(path);
+        if let Some(local) = s.local.get(ri) {
+            let path = dir.join(format!("{}.png", stem("influence", plan, s, r)));
+            let factor_names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
+            plot::categories(
+                &path,
+                &axes(format!("most influential factor on {}{fixed}", names[r])),
+                &local.influential,
+                &factor_names,
+                "largest |∂y/∂x|·range/2",
+            )?;
+            files.push(path);
+        }
+    }
+    let path = dir.join(format!(
+        "slice-{}-{}.csv",
+        plan.factors[a].name, plan.factors[b].name
+    ));
+    AtomicFile::write(&path, slice_csv(plan, s).as_bytes()).map_err(|source| MapError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    files.push(path);
+    Ok(files)
+}
+
+/// The slice as CSV: both axes, the fixed factors, every response; on a
+/// grid also `d(<response>)/d(<factor>)` for every factor and
+/// `influential(<response>)`. Rows: the x level slowest.
+pub fn slice_csv(plan: &SweepPlan, s: &Slice) -> String {
+    let names = response_names();
+    let mut head: Vec<String> = vec![
+        plan.factors[s.axes[0]].name.clone(),
+        plan.factors[s.axes[1]].name.clone(),
+    ];
+    let others: Vec<usize> = (0..plan.factors.len())
+        .filter(|k| !s.axes.contains(k))
+        .collect();
+    head.extend(others.iter().map(|&k| plan.factors[k].name.clone()));
+    head.extend(plan.responses.iter().map(|&r| names[r].clone()));
+    for (&r, _) in plan.responses.iter().zip(&s.local) {
+        for f in &plan.factors {
+            head.push(format!("d({})/d({})", names[r], f.name));
+        }
+        head.push(format!("influential({})", names[r]));
+    }
+    let mut out = head.join(",");
+    out.push('\n');
+    let cell = |v: Option<f64>| v.map(fmt_float).unwrap_or_default();
+    let ny = s.ys.len();
+    for (i, x) in s.xs.iter().enumerate() {
+        for (j, y) in s.ys.iter().enumerate() {
+            let c = i * ny + j;
+            let mut row = vec![fmt_float(*x), fmt_float(*y)];
+            row.extend(others.iter().map(|&k| fmt_float(s.at[k])));
+            row.extend(s.values.iter().map(|v| cell(v[c])));
+            for l in &s.local {
+                row.extend(l.gradient.iter().map(|g| cell(g[c])));
+                row.push(
+                    l.influential[c]
+                        .map(|k| plan.factors[k].name.clone())
+                        .unwrap_or_default(),
+                );
+            }
+            out.push_str(&row.join(","));
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Writes the maps of a grid sweep for every pair of factors, the others at
+/// the level indices `fixed`, with each objective's grid optimum marked.
+pub fn grid_maps(
+    plan: &SweepPlan,
+    lattice: &Lattice,
+    fields: &[Field],
+    fixed: &[usize],
+    dir: &Path,
+) -> Result<Vec<PathBuf>, MapError> {
+    let optima: Vec<Optimum> = plan
+        .objectives
+        .iter()
+        .filter_map(|o| {
+            grid_optimum(lattice, plan, fields, o).map(|(m, _)| Optimum {
+                name: o.name.clone(),
+                x: m.iter()
+                    .enumerate()
+                    .map(|(k, &i)| lattice.levels[k][i])
+                    .collect(),
+            })
+        })
+        .collect();
+    let mut files = Vec::new();
+    for axes in pairs(plan.factors.len()) {
+        let s = grid_slice(plan, lattice, fields, axes, fixed);
+        files.extend(write_slice(plan, &s, &optima, "simulated", dir)?);
+    }
+    Ok(files)
+}
+
+/// The level index nearest each factor's mid-range.
+pub fn mid_levels(plan: &SweepPlan, lattice: &Lattice) -> Vec<usize> {
+    plan.factors
+        .iter()
+        .enumerate()
+        .map(|(k, f)| lattice.nearest(k, 0.5 * (f.low + f.high)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_in_order() {
+        assert_eq!(pairs(3), vec![[0, 1], [0, 2], [1, 2]]);
+        assert!(pairs(1).is_empty());
+    }
+}
