@@ -385,7 +385,7 @@ fn pictures(
             .factors
             .iter()
             .zip(&s.x)
-            .map(|(f, v)| format!("{} = {}", f.name, report::sig(*v, 5)))
+            .map(|(f, v)| format!("{} = {}", f.name, report::short(*v)))
             .collect();
         let path = plots_dir.join(format!("{}.png", s.name));
         figures::run_picture(
