@@ -7,8 +7,14 @@
 //! dimensions of one scrambled Sobol' sequence) and, for every factor i, the
 //! matrix A_B^(i): A with column i taken from B. That is N·(d + 2) model runs.
 //! With f_A, f_B, f_ABi their outputs and V the variance of f over A ∪ B:
-//! - first order, the estimator Saltelli et al. (2010) recommend:
-//!   S_i = (1/N) Σ_j f_B(j)·(f_ABi(j) − f_A(j)) / V;
+//! - first order, the estimator Saltelli et al. (2010) recommend, on outputs
+//!   centred by their mean f̄ over A ∪ B:
+//!   S_i = (1/N) Σ_j (f_B(j) − f̄)·(f_ABi(j) − f_A(j)) / V.
+//!   Centring leaves the expectation alone (E[f_ABi − f_A] = 0) but removes
+//!   the term f̄·Σ(f_ABi − f_A)/N, whose variance grows with f̄²: without it
+//!   a response of large mean and small spread (an engine overshoot of
+//!   150 ± 10 rad/s) gets a first-order interval wider than [0, 1] from a
+//!   thousand samples. SALib centres and scales its outputs for the same reason;
 //! - total, Jansen's (1999), which they recommend too:
 //!   S_Ti = (1/2N) Σ_j (f_A(j) − f_ABi(j))² / V.
 //!
@@ -79,7 +85,7 @@ fn estimate(y: &[f64], d: usize, n: usize, rows: &[usize]) -> Vec<(f64, f64)> {
             }
             let s1 = rows
                 .iter()
-                .map(|&j| fb(j) * (fab(i, j) - fa(j)))
+                .map(|&j| (fb(j) - mean) * (fab(i, j) - fa(j)))
                 .sum::<f64>()
                 / m
                 / var;
@@ -211,6 +217,27 @@ mod tests {
         // both estimators and their whole intervals are exactly 0.
         assert_eq!((got[3].s1, got[3].st), (0.0, 0.0));
         assert_eq!((got[3].s1_ci, got[3].st_ci), ([0.0; 2], [0.0; 2]));
+    }
+
+    #[test]
+    fn a_large_mean_changes_nothing() {
+        // The estimators see only deviations from the mean: shifting every
+        // output by 10⁴ (a hundred times Ishigami's spread) moves the indices
+        // and their intervals by rounding alone.
+        let (d, n) = (3, 1 << 10);
+        let y: Vec<f64> = design(d, n, 3).iter().map(|x| ishigami(x)).collect();
+        let shifted: Vec<f64> = y.iter().map(|v| v + 1e4).collect();
+        let (a, b) = (indices(&y, d, n, 200, 5), indices(&shifted, d, n, 200, 5));
+        for (p, q) in a.iter().zip(&b) {
+            for (u, v) in [
+                (p.s1, q.s1),
+                (p.st, q.st),
+                (p.s1_ci[0], q.s1_ci[0]),
+                (p.s1_ci[1], q.s1_ci[1]),
+            ] {
+                assert!((u - v).abs() < 1e-8, "{p:?} against {q:?}");
+            }
+        }
     }
 
     #[test]
