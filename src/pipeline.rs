@@ -123,7 +123,7 @@ impl Strategy {
 /// Fits every response the sweep records from its results CSV, with the
 /// sweep's `[fit]` model.
 pub fn fit_all(plan: &SweepPlan, data: &Path) -> Result<Vec<Fitted>, DataError> {
-    let names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
+    let names = plan.factor_names();
     let all = response_names();
     plan.responses
         .iter()
@@ -292,6 +292,9 @@ pub enum PipelineError {
     Map(#[from] MapError),
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// The results do not lie on the sweep's grid.
+    #[error("{path}: {message}")]
+    Grid { path: PathBuf, message: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -307,6 +310,12 @@ pub struct Written {
     pub strategies: Vec<Strategy>,
 }
 
+/// The error of an I/O step on `path`.
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PipelineError {
+    let path = path.to_path_buf();
+    move |source| PipelineError::Io { path, source }
+}
+
 /// The pictures of `run`: DIR/maps (the grid's maps for a grid sweep, else
 /// the surfaces', with the optima marked) and DIR/plots/<strategy>.png (each
 /// strategy over time). Returns (maps and slice CSVs, strategy pictures).
@@ -318,10 +327,6 @@ fn pictures(
     results: &Path,
     dir: &Path,
 ) -> Result<(Vec<PathBuf>, Vec<PathBuf>), PipelineError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| PipelineError::Io { path, source }
-    };
     let maps_dir = dir.join("maps");
     let plots_dir = dir.join("plots");
     for d in [&maps_dir, &plots_dir] {
@@ -329,17 +334,13 @@ fn pictures(
     }
     let maps = match Lattice::of(plan) {
         Ok(lattice) => {
-            let names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
-            let all = response_names();
-            let columns: Vec<String> = plan.responses.iter().map(|&r| all[r].clone()).collect();
-            let table = Table::read(results, &names, &columns)?;
-            let (fields, _) = lattice.fields(&table).map_err(|message| {
-                PipelineError::Data(DataError::Meta {
-                    file: results.to_path_buf(),
-                    name: "grid".into(),
+            let table = Table::read(results, &plan.factor_names(), &plan.response_names())?;
+            let (fields, _) = lattice
+                .fields(&table)
+                .map_err(|message| PipelineError::Grid {
+                    path: results.to_path_buf(),
                     message,
-                })
-            })?;
+                })?;
             let fixed = map::mid_levels(plan, &lattice);
             map::grid_maps(plan, &lattice, &fields, &fixed, &maps_dir)?
         }
@@ -411,10 +412,6 @@ pub fn run(
     opts: &sweep_run::Options,
     dir: &Path,
 ) -> Result<Written, PipelineError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| PipelineError::Io { path, source }
-    };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let results = dir.join("results.csv");
     let sweep = sweep_run::run(plan, backend, opts, &results)?;

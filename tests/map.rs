@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 
 use common::{shiftsweep, stderr};
-use shiftsweep::report::plot::{MAP_SIZE, NO_VALUE, TRACE_SIZE, colour, map_frame};
+use shiftsweep::report::plot::{CATEGORY, MAP_SIZE, NO_VALUE, TRACE_SIZE, colour, map_frame};
 use shiftsweep::sweep::SweepPlan;
 
 fn s(p: &Path) -> &str {
@@ -276,10 +276,17 @@ fn simulate_plots_the_run() {
     assert!(o.status.success(), "{}", stderr(&o));
     let (w, h, rgb) = decode(&png);
     assert_eq!((w, h), TRACE_SIZE);
-    // Not a blank picture: curves, shading and text leave many colours.
-    let mut seen = std::collections::HashSet::new();
-    for p in rgb.chunks(3) {
-        seen.insert([p[0], p[1], p[2]]);
+    // Every one of the six panels (stacked evenly below the title) has a
+    // curve in the first curve colour across its width: far more pixels
+    // than its legend's sample line.
+    let first = CATEGORY[0];
+    let band = (h as usize - 40) / 6;
+    for panel in 0..6 {
+        let rows = 40 + panel * band..40 + (panel + 1) * band;
+        let n = rows
+            .flat_map(|y| (0..w as usize).map(move |x| 3 * (y * w as usize + x)))
+            .filter(|&k| rgb[k..k + 3] == [first.0, first.1, first.2])
+            .count();
+        assert!(n > 500, "panel {panel}: {n} curve pixels");
     }
-    assert!(seen.len() > 50, "{} colours", seen.len());
 }

@@ -67,7 +67,7 @@ fn indices_of_the_simulator_and_of_the_surface() {
             "sensitivity",
             s(&spec),
             "--samples",
-            "32",
+            "256",
             "--backend",
             "cpu",
             "--quiet",
@@ -94,9 +94,9 @@ fn indices_of_the_simulator_and_of_the_surface() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
 
-    // 32·(3 + 2) runs, kept.
+    // 256·(3 + 2) runs, kept.
     let kept = std::fs::read_to_string(&runs).unwrap();
-    assert_eq!(kept.lines().count(), 1 + 32 * 5);
+    assert_eq!(kept.lines().count(), 1 + 256 * 5);
 
     for r in ["up.engine_speed.overshoot", "up.friction_torque.overshoot"] {
         let f = &v[r];
@@ -117,25 +117,24 @@ fn indices_of_the_simulator_and_of_the_surface() {
         // 10·thb, plus a trace of the dummy. Sobol' indices of a linear
         // function of uniform inputs: S_i = S_Ti = a_i²·Var(x_i) / Σ a_j²·Var(x_j),
         // Var(x) = (high − low)²/12: 3 / (3 + 25/3) for tha, 25/3 / (3 + 25/3)
-        // for thb. The QMC estimate on 32 base samples must come within 0.1.
+        // for thb. The bootstrap interval is the estimate's 95 % error range
+        // (conservative on a Sobol' sequence, whose error it cannot see), so
+        // the closed form must lie inside it.
         let total = 3.0 + 25.0 / 3.0;
-        for (name, exact) in [
-            ("tha", 3.0 / total),
-            ("thb", 25.0 / 3.0 / total),
-            ("dummy", 0.0),
-        ] {
+        for (name, exact) in [("tha", 3.0 / total), ("thb", 25.0 / 3.0 / total)] {
             for key in ["S1", "ST"] {
-                let got = f[name]["surface"][key].as_f64().unwrap();
+                let ci = &f[name]["surface"][format!("{key}_ci")];
+                let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
                 assert!(
-                    (got - exact).abs() < 0.1,
-                    "{r}: surface {key}({name}) = {got}, exact {exact}"
+                    lo <= exact && exact <= hi,
+                    "{r}: surface {key}({name}) in [{lo}, {hi}], exact {exact}"
                 );
             }
         }
         let sd = d["surface"]["ST"].as_f64().unwrap();
         assert!(sd.abs() < 1e-4, "{r}: surface ST(dummy) = {sd}");
         // The variance is all the real factors': their total indices sum to
-        // at least 1 in theory; 32 samples leave a wide margin for error.
+        // at least 1 in theory; the margin covers 256 samples' error.
         let st = f["tha"]["ST"].as_f64().unwrap() + f["thb"]["ST"].as_f64().unwrap();
         assert!(st > 0.5, "{r}: ST(tha) + ST(thb) = {st}");
     }

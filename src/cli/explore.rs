@@ -8,7 +8,6 @@ use anyhow::{Context, anyhow};
 
 use shiftsweep::backend::Backend;
 use shiftsweep::map::{self, lattice::Lattice};
-use shiftsweep::metrics::response_names;
 use shiftsweep::optimize::surrogate::Surfaces;
 use shiftsweep::pipeline;
 use shiftsweep::report::{self, AtomicFile};
@@ -62,16 +61,6 @@ pub struct SensitivityArgs {
     /// `{"<response>": {"<factor>": {"S1", "S1_ci", "ST", "ST_ci", "surface"}}}`.
     #[arg(long)]
     json: bool,
-}
-
-/// The plan's responses by name, in order.
-fn response_columns(plan: &SweepPlan) -> Vec<String> {
-    let all = response_names();
-    plan.responses.iter().map(|&r| all[r].clone()).collect()
-}
-
-fn factor_names(plan: &SweepPlan) -> Vec<String> {
-    plan.factors.iter().map(|f| f.name.clone()).collect()
 }
 
 /// `--at FACTOR=VALUE` as level indices over the mid-range defaults.
@@ -134,7 +123,7 @@ pub fn map_command(args: &MapArgs) -> Result<(), Failure> {
             out
         }
     };
-    let table = Table::read(&data, &factor_names(&plan), &response_columns(&plan)).map_err(bad)?;
+    let table = Table::read(&data, &plan.factor_names(), &plan.response_names()).map_err(bad)?;
     let (fields, absent) = lattice
         .fields(&table)
         .map_err(|m| bad(anyhow!("{}: {m} of {spec}", data.display())))?;
@@ -211,7 +200,7 @@ pub fn sensitivity_command(args: &SensitivityArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| scratch.path().join("saltelli.csv"));
     args.running.sweep(&scheme, backend.as_ref(), &runs)?;
-    let table = Table::read(&runs, &factor_names(&scheme), &response_columns(&scheme))?;
+    let table = Table::read(&runs, &scheme.factor_names(), &scheme.response_names())?;
     let results = study::analyse(&scheme, &table, &surfaces)
         .map_err(|m| anyhow!("{}: {m}", runs.display()))?;
     if let Some(path) = &args.out {

@@ -165,19 +165,19 @@ pub fn grid_optimum(
     fields: &[Field],
     objective: &Objective,
 ) -> Option<(Vec<usize>, f64)> {
-    let n_catalogue = catalogue().len();
+    // One outcome, refilled at every point (the failed runs' fields are
+    // empty, which the cost treats as no value).
+    let mut outcome = Outcome {
+        status: Status::Ok,
+        responses: vec![None; catalogue().len()],
+        precision: Precision::F64,
+    };
     let mut best: Option<(usize, f64)> = None;
     let mut m = vec![0; lattice.dims()];
     for i in 0..lattice.len() {
-        let mut responses = vec![None; n_catalogue];
         for (&r, f) in plan.responses.iter().zip(fields) {
-            responses[r] = f[i];
+            outcome.responses[r] = f[i];
         }
-        let outcome = Outcome {
-            status: Status::Ok,
-            responses,
-            precision: Precision::F64,
-        };
         unflatten(lattice, i, &mut m);
         let x: Vec<f64> = m
             .iter()
@@ -326,7 +326,7 @@ pub fn write_slice(
         files.push(path);
         if let Some(local) = s.local.get(ri) {
             let path = dir.join(format!("{}.png", stem("influence", plan, s, r)));
-            let factor_names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
+            let factor_names = plan.factor_names();
             plot::categories(
                 &path,
                 &axes(format!("most influential factor on {}{fixed}", names[r])),

@@ -26,10 +26,6 @@ fn csv_opt(x: Option<f64>) -> String {
     x.map(fmt_float).unwrap_or_default()
 }
 
-fn factor_names(plan: &SweepPlan) -> Vec<String> {
-    plan.factors.iter().map(|f| f.name.clone()).collect()
-}
-
 fn unit(r: usize) -> String {
     catalogue()[r].unit()
 }
@@ -119,7 +115,8 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         s.status(),
         search_line(s)
     );
-    let x: Vec<String> = factor_names(plan)
+    let x: Vec<String> = plan
+        .factor_names()
         .iter()
         .zip(&s.x)
         .map(|(n, v)| format!("{n} = {}", sig(*v, DIGITS)))
@@ -169,7 +166,8 @@ fn by_name(pairs: impl Iterator<Item = (usize, Option<f64>)>) -> Value {
 
 /// The `optimize --json` object.
 pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) -> Value {
-    let x: Map<String, Value> = factor_names(plan)
+    let x: Map<String, Value> = plan
+        .factor_names()
         .into_iter()
         .zip(&s.x)
         .map(|(n, v)| (n, json!(v)))
@@ -259,7 +257,7 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
     let names = response_names();
     let mut out = format!(
         "strategy,source,status,value,{},{}\n",
-        factor_names(plan).join(","),
+        plan.factor_names().join(","),
         plan.responses
             .iter()
             .map(|&r| names[r].as_str())
@@ -381,7 +379,7 @@ pub fn markdown(
     }
     out.push_str("\n## Strategies\n\n");
     let mut head = vec!["strategy".to_string(), "status".into()];
-    head.extend(factor_names(plan));
+    head.extend(plan.factor_names());
     head.extend([
         "value (surface)".into(),
         "value (simulated)".into(),
@@ -467,7 +465,7 @@ pub fn pareto_csv(plan: &SweepPlan, r: [usize; 2], points: &[(Point, Option<Stra
     let (a, b) = (&names[r[0]], &names[r[1]]);
     let mut out = format!(
         "point,epsilon,status,{},{a},{b},simulated_status,simulated.{a},simulated.{b}\n",
-        factor_names(plan).join(",")
+        plan.factor_names().join(",")
     );
     for (k, (p, s)) in points.iter().enumerate() {
         let eps = csv_opt(p.epsilon);

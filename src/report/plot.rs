@@ -116,20 +116,19 @@ fn failed(path: &Path) -> impl Fn(String) -> PlotError + '_ {
 }
 
 /// Renders `draw` on a white picture of `size` and writes it as PNG.
-fn render<T>(
+fn render(
     path: &Path,
     size: (u32, u32),
-    draw: impl FnOnce(&Area) -> Result<T, String>,
-) -> Result<T, PlotError> {
+    draw: impl FnOnce(&Area) -> Result<(), String>,
+) -> Result<(), PlotError> {
     font();
     let fail = failed(path);
     let mut rgb = vec![255u8; size.0 as usize * size.1 as usize * 3];
-    let out = {
+    {
         let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-        let out = draw(&root).map_err(&fail)?;
+        draw(&root).map_err(&fail)?;
         root.present().map_err(|e| fail(e.to_string()))?;
-        out
-    };
+    }
     let mut png_bytes = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut png_bytes, size.0, size.1);
@@ -138,8 +137,7 @@ fn render<T>(
         let mut w = enc.write_header().map_err(|e| fail(e.to_string()))?;
         w.write_image_data(&rgb).map_err(|e| fail(e.to_string()))?;
     }
-    AtomicFile::write(path, &png_bytes).map_err(|e| fail(e.to_string()))?;
-    Ok(out)
+    AtomicFile::write(path, &png_bytes).map_err(|e| fail(e.to_string()))
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -209,19 +207,6 @@ fn map_axes(title: &Area, chart: &mut Chart, axes: &Axes) -> Result<(), String> 
         .map_err(err)
 }
 
-fn frame(chart: &Chart, axes: &Axes) -> Frame {
-    let (ex, ey) = (Axes::edges(axes.xs), Axes::edges(axes.ys));
-    let (x0, x1, y0, y1) = (ex[0], ex[ex.len() - 1], ey[0], ey[ey.len() - 1]);
-    let a = chart.backend_coord(&(x0, y1));
-    let b = chart.backend_coord(&(x1, y0));
-    Frame {
-        px: (a.0, b.0),
-        py: (a.1, b.1),
-        x: (x0, x1),
-        y: (y0, y1),
-    }
-}
-
 /// Where the cells of a map over `xs` × `ys` lie in its picture (the same
 /// layout [`heatmap`] and [`categories`] draw).
 pub fn map_frame(xs: &[f64], ys: &[f64]) -> Frame {
@@ -236,7 +221,16 @@ pub fn map_frame(xs: &[f64], ys: &[f64]) -> Frame {
     let root = BitMapBackend::with_buffer(&mut scratch, MAP_SIZE).into_drawing_area();
     let (_, main, _) = map_areas(&root);
     let chart = map_chart(&main, &axes).expect("a chart over finite ranges");
-    frame(&chart, &axes)
+    let (ex, ey) = (Axes::edges(xs), Axes::edges(ys));
+    let (x0, x1, y0, y1) = (ex[0], ex[ex.len() - 1], ey[0], ey[ey.len() - 1]);
+    let top_left = chart.backend_coord(&(x0, y1));
+    let bottom_right = chart.backend_coord(&(x1, y0));
+    Frame {
+        px: (top_left.0, bottom_right.0),
+        py: (top_left.1, bottom_right.1),
+        x: (x0, x1),
+        y: (y0, y1),
+    }
 }
 
 /// Fills every cell with `fill(i, j)`.
@@ -267,7 +261,7 @@ pub fn heatmap(
     values: &[Option<f64>],
     bar_label: &str,
     marks: &[Mark],
-) -> Result<Frame, PlotError> {
+) -> Result<(), PlotError> {
     let known = values.iter().flatten().copied();
     let lo = known.clone().fold(f64::INFINITY, f64::min);
     let hi = known.fold(f64::NEG_INFINITY, f64::max);
@@ -329,7 +323,7 @@ pub fn heatmap(
                 .map_err(err)?;
         }
         colour_bar(&bar, lo, hi, bar_label)?;
-        Ok(frame(&chart, axes))
+        Ok(())
     })
 }
 
@@ -452,7 +446,7 @@ pub fn categories(
     cells_of: &[Option<usize>],
     names: &[String],
     note: &str,
-) -> Result<Frame, PlotError> {
+) -> Result<(), PlotError> {
     let ny = axes.ys.len();
     let pick = |k: usize| CATEGORY[k % CATEGORY.len()];
     render(path, MAP_SIZE, |root| {
@@ -475,7 +469,7 @@ pub fn categories(
                 .draw(&Text::new(name.clone(), (38, y), (FONT, 15)))
                 .map_err(err)?;
         }
-        Ok(frame(&chart, axes))
+        Ok(())
     })
 }
 

@@ -178,6 +178,17 @@ impl SweepPlan {
         self.points.len()
     }
 
+    /// The factors' names, in order (the results CSV's factor columns).
+    pub fn factor_names(&self) -> Vec<String> {
+        self.factors.iter().map(|f| f.name.clone()).collect()
+    }
+
+    /// The recorded responses' names, in order (its response columns).
+    pub fn response_names(&self) -> Vec<String> {
+        let all = response_names();
+        self.responses.iter().map(|&r| all[r].clone()).collect()
+    }
+
     /// The parameter set of one run: the base with every factor's key set.
     pub fn params(&self, run: usize) -> Result<Params, ParamError> {
         self.params_at(&self.points[run])

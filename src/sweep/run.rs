@@ -136,8 +136,7 @@ pub fn run(
 ) -> Result<Summary, RunError> {
     let partial = sidecar(out, ".partial");
     let journal_path = sidecar(out, ".partial.json");
-    let factor_names: Vec<String> = plan.factors.iter().map(|f| f.name.clone()).collect();
-    let header = results::header(&factor_names, &plan.responses);
+    let header = results::header(&plan.factor_names(), &plan.responses);
     let runs = shard_runs(plan.runs(), opts.shard);
     let mut journal = Journal {
         hash: plan.hash.clone(),
