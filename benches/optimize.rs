@@ -7,10 +7,11 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use shiftsweep::metrics::response_index;
-use shiftsweep::optimize::expr;
-use shiftsweep::optimize::objective::{Goal, Objective, Scaled};
 use shiftsweep::optimize::surrogate::{self, Fitted, Surfaces};
-use shiftsweep::rsm::{ModelChoice, data::Data, terms::Order};
+use shiftsweep::rsm::{ModelChoice, Order, data::Data};
+use shiftsweep::sweep::Coding;
+use shiftsweep::sweep::expr;
+use shiftsweep::sweep::objective::{Goal, Objective, Scaled};
 
 fn surfaces() -> Surfaces {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/seed_upshift_tables_6_8.csv");
@@ -53,7 +54,11 @@ fn ha() -> Objective {
 
 fn optimise(c: &mut Criterion) {
     let s = surfaces();
-    let bounds = [(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)];
+    let bounds = [
+        Coding::new(15.0, 18.0),
+        Coding::new(12.0, 13.0),
+        Coding::new(9.0, 12.0),
+    ];
     let plain = ha();
     let mut constrained = ha();
     let factors = ["tha", "thb", "thc"].map(String::from);

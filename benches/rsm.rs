@@ -4,8 +4,8 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use shiftsweep::rsm::data::Data;
-use shiftsweep::rsm::terms::{Coding, Order};
 use shiftsweep::rsm::{ModelChoice, analyse};
+use shiftsweep::{rsm::Order, sweep::Coding};
 
 fn data(rows: usize) -> Data {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

@@ -120,6 +120,7 @@ struct RunState {
 }
 
 const NOT_SAMPLED: real = 2.0;
+const UNSET: real = -1.0;
 
 // The steps of this dispatch, and `one`: the bits of 1.0f, read at run time so
 // that no compiler can prove it is 1 (see the compensated sum in `step`).
@@ -434,7 +435,7 @@ fn step(k: u32, u0: Controls) -> Controls {
         }
         for (var ev = 0u; ev < 4u; ev++) {
             let cur = s.events[w * 4u + ev];
-            s.events[w * 4u + ev] = select(cur, real(k + 1u), happened[ev] && cur < 0.0);
+            s.events[w * 4u + ev] = select(cur, real(k + 1u), happened[ev] && cur == UNSET);
         }
     }
 

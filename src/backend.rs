@@ -5,6 +5,7 @@
 
 use rayon::prelude::*;
 
+use crate::integrate::lockstep::{LANES_F32, LANES_F64};
 use crate::integrate::{Precision, lockstep, reference};
 use crate::metrics::Outcome;
 use crate::model::Model;
@@ -57,7 +58,7 @@ impl Backend for CpuLockstep {
             "{} ({} threads, {})",
             cpu_name(),
             rayon::current_num_threads(),
-            lockstep::vector_isa()
+            lockstep::vector_isa().name()
         )
     }
 
@@ -71,8 +72,8 @@ impl Backend for CpuLockstep {
 
     fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
         match self.precision {
-            Precision::F32 => run_lockstep::<f32, 16>(models, progress),
-            Precision::F64 => run_lockstep::<f64, 8>(models, progress),
+            Precision::F32 => run_lockstep::<f32, LANES_F32>(models, progress),
+            Precision::F64 => run_lockstep::<f64, LANES_F64>(models, progress),
         }
     }
 }

@@ -2,9 +2,6 @@
 //! drivetrain (MODEL.md), integrated in lockstep, validated against an f64
 //! reference, reduced to shift-quality responses.
 
-// Index loops over lanes and state components mirror the WGSL kernel's.
-#![allow(clippy::needless_range_loop)]
-
 pub mod backend;
 pub mod bench;
 pub mod gpu;
@@ -15,6 +12,7 @@ pub mod model;
 pub mod optimize;
 pub mod pipeline;
 pub mod report;
+pub mod results;
 pub mod rsm;
 pub mod sensitivity;
 pub mod suggest;

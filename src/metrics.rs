@@ -36,14 +36,49 @@ impl Metric {
     }
 }
 
-/// Event metrics per window, in response order.
-pub const EVENT_METRICS: [&str; 5] = [
-    "lock_time",
-    "unlock_time",
-    "engage_time",
-    "release_time",
-    "clutch_energy",
-];
+/// Event metrics per window, in response order: the first time of each
+/// clutch event in the window (MODEL.md §9), and the friction clutch's slip
+/// energy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventMetric {
+    Lock,
+    Unlock,
+    Engage,
+    Release,
+    ClutchEnergy,
+}
+
+impl EventMetric {
+    pub const ALL: [EventMetric; 5] = [
+        EventMetric::Lock,
+        EventMetric::Unlock,
+        EventMetric::Engage,
+        EventMetric::Release,
+        EventMetric::ClutchEnergy,
+    ];
+    /// The four event times, in the order of a window's `events`.
+    pub const TIMES: [EventMetric; 4] = [
+        EventMetric::Lock,
+        EventMetric::Unlock,
+        EventMetric::Engage,
+        EventMetric::Release,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            EventMetric::Lock => "lock_time",
+            EventMetric::Unlock => "unlock_time",
+            EventMetric::Engage => "engage_time",
+            EventMetric::Release => "release_time",
+            EventMetric::ClutchEnergy => "clutch_energy",
+        }
+    }
+
+    /// The index into a window's event times; None for the clutch energy.
+    pub fn time_index(self) -> Option<usize> {
+        EventMetric::TIMES.iter().position(|&e| e == self)
+    }
+}
 
 /// One response of the catalogue.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,7 +90,7 @@ pub enum Response {
     },
     Event {
         window: usize,
-        event: usize,
+        event: EventMetric,
     },
 }
 
@@ -73,7 +108,7 @@ impl Response {
                 metric.name()
             ),
             Response::Event { window, event } => {
-                format!("{}.{}", WINDOWS[window], EVENT_METRICS[event])
+                format!("{}.{}", WINDOWS[window], event.name())
             }
         }
     }
@@ -95,7 +130,7 @@ pub fn catalogue() -> Vec<Response> {
                 }
             }
         }
-        for event in 0..EVENT_METRICS.len() {
+        for event in EventMetric::ALL {
             out.push(Response::Event { window, event });
         }
     }
@@ -120,10 +155,9 @@ impl Response {
                 Metric::PeakRate => format!("{}/s", SIGNAL_UNITS[signal]),
                 _ => SIGNAL_UNITS[signal].to_string(),
             },
-            Response::Event { event, .. } => if EVENT_METRICS[event] == "clutch_energy" {
-                "J"
-            } else {
-                "s"
+            Response::Event { event, .. } => match event {
+                EventMetric::ClutchEnergy => "J",
+                _ => "s",
             }
             .to_string(),
         }
@@ -193,6 +227,49 @@ pub struct WindowSummary {
     /// lock, unlock, engage, release: absolute time of the first occurrence.
     pub events: [Option<f64>; 4],
     pub clutch_energy: f64,
+}
+
+/// An event the lockstep twins have not seen yet; a step index otherwise.
+/// The same marker in the CPU twin and the WGSL kernel (`UNSET`, checked by
+/// tests/gpu.rs), which never relies on NaN.
+pub const UNSET: f64 = -1.0;
+/// `mode_at_up_end` and `delta_at_down_end` before their sample: neither a
+/// mode (−1, 0, 1) nor a δ (≤ 0). The kernel's `NOT_SAMPLED`.
+pub const NOT_SAMPLED: f64 = 2.0;
+
+/// What a lockstep twin (the CPU's or the kernel's) holds for one run at its
+/// end, with the markers above; [`Lockstepped::outcome`] is the one reader.
+#[derive(Clone, Copy, Debug)]
+pub struct Lockstepped {
+    pub signals: [[SignalSummary; sig::N]; 2],
+    /// Per window: lock, unlock, engage, release as step indices, or [`UNSET`].
+    pub events: [[f64; 4]; 2],
+    pub clutch_energy: [f64; 2],
+    pub mode_at_up_end: f64,
+    pub delta_at_down_end: f64,
+    pub non_finite: bool,
+    pub overspeed: bool,
+}
+
+impl Lockstepped {
+    /// The run's outcome: event step indices to times t_k = k·dt, the end
+    /// samples to the lock and engagement flags of §10.
+    pub fn outcome(&self, dt: f64, precision: Precision) -> Outcome {
+        let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
+            signals: self.signals[w],
+            events: self.events[w].map(|k| (k != UNSET).then(|| grid_time(k as usize, dt))),
+            clutch_energy: self.clutch_energy[w],
+        });
+        let sampled = |x: f64| x != NOT_SAMPLED;
+        let flags = StatusFlags {
+            non_finite: self.non_finite,
+            overspeed: self.overspeed,
+            locked_at_up_end: sampled(self.mode_at_up_end).then_some(self.mode_at_up_end == 0.0),
+            engaged_at_down_end: sampled(self.delta_at_down_end)
+                .then_some(self.delta_at_down_end < 0.0),
+        };
+        Outcome::new(&windows, &flags, precision)
+    }
 }
 
 /// Run status, MODEL.md §10.
@@ -314,9 +391,9 @@ impl Outcome {
                         signal,
                         metric,
                     } => Some(windows[window].signals[signal].metric(metric)),
-                    Response::Event { window, event } => match event {
-                        4 => Some(windows[window].clutch_energy),
-                        e => windows[window].events[e],
+                    Response::Event { window, event } => match event.time_index() {
+                        None => Some(windows[window].clutch_energy),
+                        Some(e) => windows[window].events[e],
                     },
                 }
             })

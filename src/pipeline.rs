@@ -9,116 +9,25 @@ use thiserror::Error;
 
 use crate::backend::Backend;
 use crate::integrate::{self, Method};
-use crate::map::lattice::Lattice;
+use crate::map::lattice::{Lattice, LatticeError};
 use crate::map::{self, MapError};
 use crate::metrics::{Outcome, response_names};
 use crate::model::Model;
-use crate::optimize::objective::Objective;
+use crate::optimize::Solution;
 use crate::optimize::pareto;
-use crate::optimize::pattern::{self, Found};
-use crate::optimize::simulator::{self, Simulator};
-use crate::optimize::surrogate::{self, Fitted, Surfaces};
-use crate::optimize::{Optimum, Solution};
+use crate::optimize::pattern;
+use crate::optimize::simulator::Simulator;
+use crate::optimize::strategy::{On, Search, Status, Strategy};
+use crate::optimize::surrogate::{self, Fitted, NoSurface, Surfaces};
+use crate::report;
 use crate::report::figures::{self, Recording};
 use crate::report::plot::PlotError;
-use crate::report::{self, AtomicFile};
-use crate::rsm::data::{Data, DataError, Table};
-use crate::sweep::SweepPlan;
+use crate::results::{self, AtomicFile, Table, TableError};
+use crate::rsm::data::{Data, DataError};
+use crate::sweep::objective::Objective;
 use crate::sweep::run::{self as sweep_run, RunError};
-
-/// Where an optimum was sought.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum On {
-    Surrogate,
-    Simulator,
-}
-
-impl On {
-    pub fn name(self) -> &'static str {
-        match self {
-            On::Surrogate => "surrogate",
-            On::Simulator => "simulator",
-        }
-    }
-}
-
-/// How the optimum was reached.
-#[derive(Clone, Debug)]
-pub enum Search {
-    /// The baseline: no search.
-    Baseline,
-    Surface(Optimum),
-    Simulator(Found),
-    /// No feasible point: the least violation found (surfaces), if known.
-    Infeasible(Option<f64>),
-}
-
-/// A strategy (the baseline or an optimum) with its surface predictions and
-/// its simulation.
-#[derive(Clone, Debug)]
-pub struct Strategy {
-    /// The objective's name, or "baseline".
-    pub name: String,
-    pub on: Option<On>,
-    pub search: Search,
-    /// Actual units, factor order.
-    pub x: Vec<f64>,
-    /// Every surface's prediction at `x` (catalogue index, value).
-    pub predicted: Vec<(usize, f64)>,
-    /// The objective's value on the surfaces and in the simulation at `x`.
-    pub predicted_value: Option<f64>,
-    pub simulated: Option<Outcome>,
-    pub simulated_value: Option<f64>,
-    /// Whether the simulation meets the objective's response constraints.
-    pub simulated_feasible: Option<bool>,
-}
-
-impl Strategy {
-    /// `optimum`, `infeasible` or `baseline`.
-    pub fn status(&self) -> &'static str {
-        match self.search {
-            Search::Baseline => "baseline",
-            Search::Surface(_) | Search::Simulator(_) => "optimum",
-            Search::Infeasible(_) => "infeasible",
-        }
-    }
-
-    pub fn predicted(&self, response: usize) -> Option<f64> {
-        self.predicted
-            .iter()
-            .find(|(r, _)| *r == response)
-            .map(|(_, v)| *v)
-    }
-
-    pub fn simulated(&self, response: usize) -> Option<f64> {
-        self.simulated.as_ref().and_then(|o| o.responses[response])
-    }
-
-    /// An objective's value here, its constraints aside: on the surfaces
-    /// (when every response it uses has one) and simulated (when the run is
-    /// ok); see [`Strategy::feasible`].
-    pub fn values(&self, o: &Objective) -> (Option<f64>, Option<f64>) {
-        let used = o.responses();
-        let predicted = used
-            .iter()
-            .all(|&k| self.predicted(k).is_some())
-            .then(|| o.value(o.cost(&|k| self.predicted(k).expect("checked"))));
-        let simulated = self
-            .simulated
-            .as_ref()
-            .and_then(|r| simulator::unconstrained_cost(o, r))
-            .map(|c| o.value(c));
-        (predicted, simulated)
-    }
-
-    /// Whether the simulation meets the objective's response constraints
-    /// (None without a simulation).
-    pub fn feasible(&self, o: &Objective) -> Option<bool> {
-        self.simulated
-            .as_ref()
-            .map(|r| simulator::feasible(o, &self.x, r))
-    }
-}
+use crate::sweep::spec::DesignKind;
+use crate::sweep::{Coding, SweepPlan};
 
 /// Fits every response the sweep records from its results CSV, with the
 /// sweep's `[fit]` model.
@@ -161,12 +70,13 @@ fn assess(
     }
     s
 }
-/// Why an objective could not be optimised.
+/// Why an objective (or the Pareto front) could not be optimised: a response
+/// it needs has no surface.
 #[derive(Debug, Error)]
-#[error("objective `{objective}`: {message}")]
+#[error("objective `{objective}`: {missing}")]
 pub struct ObjectiveError {
     pub objective: String,
-    pub message: String,
+    pub missing: NoSurface,
 }
 
 /// Optimises `objective` on the surfaces or on the simulator, then simulates
@@ -180,13 +90,10 @@ pub fn optimize(
     on: On,
     settings: pattern::Settings,
 ) -> Result<Strategy, ObjectiveError> {
-    let bounds: Vec<(f64, f64)> = plan.factors.iter().map(|f| (f.low, f.high)).collect();
-    let no_surface = |k: usize| ObjectiveError {
+    let bounds = plan.bounds();
+    let no_surface = |missing| ObjectiveError {
         objective: objective.name.clone(),
-        message: format!(
-            "`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)",
-            response_names()[k]
-        ),
+        missing,
     };
     let on_surfaces = || surrogate::optimize(objective, &bounds, surfaces).map_err(no_surface);
     let (search, x) = match on {
@@ -204,7 +111,7 @@ pub fn optimize(
                 Some(f) => (Search::Simulator(f.clone()), f.x),
                 None => (
                     Search::Infeasible(None),
-                    bounds.iter().map(|(l, h)| 0.5 * (l + h)).collect(),
+                    bounds.iter().map(Coding::mid).collect(),
                 ),
             }
         }
@@ -241,16 +148,17 @@ pub fn baseline(plan: &SweepPlan, surfaces: &Surfaces, sim: &Simulator) -> Optio
 pub fn pareto(
     plan: &SweepPlan,
     r: [usize; 2],
-    constraints: &[crate::optimize::expr::Inequality],
+    constraints: &[crate::sweep::expr::Inequality],
     surfaces: &Surfaces,
     sim: &Simulator,
     points: usize,
 ) -> Result<Vec<(pareto::Point, Option<Strategy>)>, ObjectiveError> {
-    let bounds: Vec<(f64, f64)> = plan.factors.iter().map(|f| (f.low, f.high)).collect();
     let front =
-        pareto::front(r, constraints, &bounds, surfaces, points).map_err(|k| ObjectiveError {
-            objective: "pareto".into(),
-            message: format!("`{}` has no response surface", response_names()[k]),
+        pareto::front(r, constraints, &plan.bounds(), surfaces, points).map_err(|missing| {
+            ObjectiveError {
+                objective: "pareto".into(),
+                missing,
+            }
         })?;
     let xs: Vec<Vec<f64>> = front
         .iter()
@@ -293,8 +201,10 @@ pub enum PipelineError {
     #[error(transparent)]
     Plot(#[from] PlotError),
     /// The results do not lie on the sweep's grid.
-    #[error("{path}: {message}")]
-    Grid { path: PathBuf, message: String },
+    #[error("{path}: {error}")]
+    Grid { path: PathBuf, error: LatticeError },
+    #[error(transparent)]
+    Table(#[from] TableError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -332,46 +242,41 @@ fn pictures(
     for d in [&maps_dir, &plots_dir] {
         std::fs::create_dir_all(d).map_err(io(d))?;
     }
-    let maps = match Lattice::of(plan) {
-        Ok(lattice) => {
-            let table = Table::read(results, &plan.factor_names(), &plan.response_names())?;
-            let (fields, _) = lattice
-                .fields(&table)
-                .map_err(|message| PipelineError::Grid {
-                    path: results.to_path_buf(),
-                    message,
-                })?;
-            let fixed = map::mid_levels(plan, &lattice);
-            map::grid_maps(plan, &lattice, &fields, &fixed, &maps_dir)?
+    let maps = if plan.design.kind() == DesignKind::Grid {
+        let grid = |error| PipelineError::Grid {
+            path: results.to_path_buf(),
+            error,
+        };
+        let lattice = Lattice::of(plan).map_err(grid)?;
+        let table = Table::read(results, &plan.factor_names(), &plan.response_names())?;
+        let (fields, _) = lattice.fields(&table).map_err(grid)?;
+        let fixed = map::mid_levels(plan, &lattice);
+        map::grid_maps(plan, &lattice, &fields, &fixed, &maps_dir)?
+    } else {
+        let optima: Vec<map::Optimum> = strategies
+            .iter()
+            .filter(|s| s.status() == Status::Optimum)
+            .map(|s| map::Optimum {
+                name: s.name.clone(),
+                x: s.x.clone(),
+            })
+            .collect();
+        let at = optima
+            .first()
+            .map(|o| o.x.clone())
+            .unwrap_or_else(|| plan.bounds().iter().map(Coding::mid).collect());
+        let mut files = Vec::new();
+        for axes in map::pairs(plan.factors.len()) {
+            let s = map::surface_slice(plan, surfaces, axes, &at);
+            files.extend(map::write_slice(
+                plan,
+                &s,
+                &optima,
+                "fitted surface",
+                &maps_dir,
+            )?);
         }
-        Err(_) => {
-            let optima: Vec<map::Optimum> = strategies
-                .iter()
-                .filter(|s| s.status() == "optimum")
-                .map(|s| map::Optimum {
-                    name: s.name.clone(),
-                    x: s.x.clone(),
-                })
-                .collect();
-            let at = optima.first().map(|o| o.x.clone()).unwrap_or_else(|| {
-                plan.factors
-                    .iter()
-                    .map(|f| 0.5 * (f.low + f.high))
-                    .collect()
-            });
-            let mut files = Vec::new();
-            for axes in map::pairs(plan.factors.len()) {
-                let s = map::surface_slice(plan, surfaces, axes, &at);
-                files.extend(map::write_slice(
-                    plan,
-                    &s,
-                    &optima,
-                    "fitted surface",
-                    &maps_dir,
-                )?);
-            }
-            files
-        }
+        files
     };
     let mut traces = Vec::new();
     for s in strategies {
@@ -382,12 +287,7 @@ fn pictures(
         let outcome = integrate::simulate(&model, Method::Rk4(backend.precision()), &mut |k, y| {
             rec.sample(k, y)
         });
-        let x: Vec<String> = plan
-            .factors
-            .iter()
-            .zip(&s.x)
-            .map(|(f, v)| format!("{} = {}", f.name, report::short(*v)))
-            .collect();
+        let x = plan.assignments(&s.x, |_| true, report::short);
         let path = plots_dir.join(format!("{}.png", s.name));
         figures::run_picture(
             &path,
@@ -416,7 +316,7 @@ pub fn run(
     let results = dir.join("results.csv");
     let sweep = sweep_run::run(plan, backend, opts, &results)?;
     let fits = fit_all(plan, &results)?;
-    let mut files = vec![results.clone(), sweep_run::sidecar(&results, ".meta.json")];
+    let mut files = vec![results.clone(), results::sidecar(&results, ".meta.json")];
     let mut write = |name: &str, text: String| -> Result<(), PipelineError> {
         let path = dir.join(name);
         AtomicFile::write(&path, text.as_bytes()).map_err(io(&path))?;
@@ -425,8 +325,8 @@ pub fn run(
     };
     // The fits first: an objective that cannot be optimised (a failed fit)
     // stops the job with the analysis that explains it already on disk.
-    write("fits.json", report::optimum::fits_json(plan, &fits))?;
-    write("anova.md", report::optimum::anova_md(plan, &fits))?;
+    write("fits.json", report::fit::fits_json(plan, &fits))?;
+    write("anova.md", report::fit::anova_md(plan, &fits))?;
     let surfaces = Surfaces::of(&fits);
     let sim = Simulator { plan, backend };
     let mut strategies: Vec<Strategy> = baseline(plan, &surfaces, &sim).into_iter().collect();
@@ -453,12 +353,15 @@ pub fn run(
     let mut md = report::optimum::markdown(plan, &fits, &strategies, &sweep);
     md.push_str(&figures::markdown_section(
         "Strategies over time",
-        "Each strategy simulated (f64 RK4): the main signals, the response windows shaded, the clutch events marked.",
+        &format!(
+            "Each strategy simulated (RK4, {}): the main signals, the response windows shaded, the clutch events marked.",
+            backend.precision().name()
+        ),
         &traces.iter().map(|p| (caption(p), relative(p))).collect::<Vec<_>>(),
     ));
     md.push_str(&figures::markdown_section(
         "Response maps",
-        if plan.design.kind() == "grid" {
+        if plan.design.kind() == DesignKind::Grid {
             "The simulated grid over every pair of factors, the others at the level nearest mid-range; each objective's best grid point marked. The slices' data and gradients are in maps/slice-*.csv."
         } else {
             "The fitted surfaces over every pair of factors, the others at the first objective's optimum (mid-range without one); each optimum marked. The slices' data are in maps/slice-*.csv."

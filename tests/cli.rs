@@ -158,3 +158,34 @@ fn keys_lists_every_key() {
         assert!(text.lines().any(|l| l.starts_with(key)), "missing {key}");
     }
 }
+
+/// An output path that is a folder is bad input, said once, naming the flag;
+/// nothing is written.
+#[test]
+fn an_output_that_is_a_folder_is_named_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let o = shiftsweep(&[
+        "sweep",
+        "sweeps/paper-upshift-bbd.toml",
+        "--out",
+        d,
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("--out") && e.contains(d), "{e}");
+    assert_eq!(e.matches("is a directory").count(), 1, "{e}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    // A range check runs before any work: clap's own exit status 2.
+    let o = shiftsweep(&[
+        "optimize",
+        "sweeps/paper-upshift-bbd.toml",
+        "--pareto",
+        "a,b",
+        "--points",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--points"), "{}", stderr(&o));
+}

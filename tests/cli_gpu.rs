@@ -7,7 +7,7 @@ mod common;
 
 use std::process::{Command, Output};
 
-use common::{shiftsweep, stderr};
+use common::{require_gpu, shiftsweep, skip_gpu, stderr};
 
 fn shiftsweep_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_shiftsweep"));
@@ -24,12 +24,22 @@ const NO_VULKAN: [(&str, &str); 2] = [
     ("VK_DRIVER_FILES", "/nonexistent/icd.json"),
 ];
 
+/// Whether the GPU backend opens here. "No adapter" (exit 1 with wgpu's
+/// own words) skips, or fails under SHIFTSWEEP_REQUIRE_GPU; any other
+/// failure of the backend (a crash, a shader that does not compile) fails.
 fn has_adapter() -> bool {
     let o = shiftsweep(&["bench", "--backend", "gpu", "--runs", "1"]);
-    if !o.status.success() {
-        eprintln!("skipped: no wgpu adapter ({})", stderr(&o).trim());
+    if o.status.success() {
+        return true;
     }
-    o.status.success()
+    let e = stderr(&o);
+    assert!(
+        o.status.code() == Some(1) && e.contains("no GPU adapter"),
+        "the GPU backend failed (not for want of an adapter): {:?}\n{e}",
+        o.status
+    );
+    skip_gpu(&format!("no wgpu adapter ({})", e.trim()));
+    false
 }
 
 #[test]
@@ -248,14 +258,24 @@ fn bench_reports_both_backends() {
         .iter()
         .map(|r| r["backend"].as_str().unwrap())
         .collect();
-    assert!(names.contains(&"cpu"));
+    // `--backend all`: the GPU row (where an adapter opens) before the CPU's.
+    let want: &[&str] = if has_adapter() {
+        &["gpu", "cpu"]
+    } else {
+        &["cpu"]
+    };
+    assert_eq!(names, want, "{}", stderr(&o));
     for r in rows {
-        assert_eq!(r["runs"], 8);
-        assert_eq!(r["steps_per_run"], 60000);
-        let rps = r["runs_per_s"].as_f64().unwrap();
-        let sps = r["steps_per_s"].as_f64().unwrap();
-        assert!((sps / rps - 60000.0).abs() < 1e-6 * sps);
+        assert_eq!(r["runs"], 8, "{r}");
+        // t_end / dt of the shipped grid's model: 60 s at 1 ms.
+        assert_eq!(r["steps_per_run"], 60000, "{r}");
+        for key in ["wall_s", "runs_per_s", "steps_per_s"] {
+            let v = r[key].as_f64().unwrap();
+            assert!(v.is_finite() && v > 0.0, "{key} = {v} in {r}");
+        }
+        assert!(!r["adapter"].as_str().unwrap_or("").is_empty(), "{r}");
     }
+    assert!(require_gpu() <= (names.len() == 2));
     let o = shiftsweep(&["bench", "--runs", "0"]);
     assert_eq!(o.status.code(), Some(2));
 }

@@ -216,21 +216,100 @@ fn the_simulator_optimum_is_never_worse_than_the_surfaces() {
     );
     assert_eq!(sim["on"], "simulator");
     assert_eq!(sim["status"], "optimum");
-    // The surface's optimum is one of the search's starts, simulated on the
-    // same backend: the search can only improve on it.
-    let (a, b) = (
-        sim["value"].as_f64().unwrap(),
-        sur["simulated_value"].as_f64().unwrap(),
-    );
-    assert!(a <= b, "simulator {a} vs surface optimum simulated {b}");
     assert!(sim["search"]["runs"].as_u64().unwrap() > 125);
-    for (f, (lo, hi)) in ["tha", "thb", "thc"]
+    let x: Vec<f64> = ["tha", "thb", "thc"]
         .iter()
-        .zip([(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)])
-    {
-        let v = sim["x"][f].as_f64().unwrap();
-        assert!((lo..=hi).contains(&v), "{f} = {v}");
+        .map(|f| sim["x"][f].as_f64().unwrap())
+        .collect();
+    let bounds = [(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)];
+    for (v, (lo, hi)) in x.iter().zip(bounds) {
+        assert!((lo..=hi).contains(v), "{x:?}");
     }
+    // The search ends when no poll point at mesh 1e-3 (coded) improves. An
+    // independent check: the 5 × 5 × 5 grid of simulations around its
+    // answer, 0.01 and 0.02 (coded) away along each factor (clipped to the
+    // box), run through `sweep` on the same backend and precision. The
+    // answer's own run reproduces its value bit for bit (lane
+    // independence), and no neighbour is better.
+    let offsets = [-2.0, -1.0, 0.0, 1.0, 2.0];
+    let mut points = Vec::new();
+    for da in offsets {
+        for db in offsets {
+            for dc in offsets {
+                let p: Vec<String> = x
+                    .iter()
+                    .zip(bounds)
+                    .zip([da, db, dc])
+                    .map(|((v, (lo, hi)), d)| {
+                        let half = 0.5 * (hi - lo);
+                        format!("{:?}", (v + d * 0.01 * half).clamp(lo, hi))
+                    })
+                    .collect();
+                points.push(format!("[{}]", p.join(", ")));
+            }
+        }
+    }
+    let text = std::fs::read_to_string(&spec).unwrap();
+    let head = &text[..text.find("[design]").unwrap()];
+    let around = dir.path().join("around.toml");
+    std::fs::write(
+        &around,
+        format!(
+            "{head}[design]\nkind = \"table\"\npoints = [{}]\n",
+            points.join(", ")
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("around.csv");
+    let o = shiftsweep(&[
+        "sweep",
+        s(&around),
+        "--out",
+        s(&out),
+        "--precision",
+        "f64",
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Ha = ΔΩe/628.3 + ω̇_MR/3.558 + Δτ_f/831 (the sweep file's objective).
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let terms = [
+        (col("up.engine_speed.overshoot"), 628.3),
+        (col("up.rotor_speed.peak_rate"), 3.558),
+        (col("up.friction_torque.overshoot"), 831.0),
+    ];
+    let values: Vec<f64> = lines
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            assert_eq!(c[col("status")], "ok", "{l}");
+            terms
+                .iter()
+                .map(|&(i, sc)| c[i].parse::<f64>().unwrap() / sc)
+                .sum()
+        })
+        .collect();
+    let value = sim["value"].as_f64().unwrap();
+    let centre = values[values.len() / 2];
+    assert!(
+        (centre - value).abs() <= 1e-12 * value,
+        "the answer's run gives {centre}, the search reported {value}"
+    );
+    let best = values.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        value <= best,
+        "a neighbour of the simulator optimum is better: {best} < {value}"
+    );
+    // And the surface's optimum, simulated, is no better either.
+    let b = sur["simulated_value"].as_f64().unwrap();
+    assert!(
+        value <= b,
+        "simulator {value} vs surface optimum simulated {b}"
+    );
 }
 
 fn spec_with(dir: &Path, extra: &str) -> PathBuf {

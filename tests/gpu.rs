@@ -3,6 +3,9 @@
 //! a Vulkan (or Metal, DX12) adapter of any kind, lavapipe included, and says
 //! "skipped" on stderr where there is none.
 
+#[allow(dead_code)]
+mod common;
+
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -70,16 +73,91 @@ fn wgsl_layouts_match() {
     }
 }
 
+/// The kernel's value of a named `const` (a literal), from the naga module.
+fn constant(module: &naga::Module, name: &str) -> f64 {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("the kernel has no const {name}"));
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::U32(v)) => f64::from(v),
+        naga::Expression::Literal(naga::Literal::F32(v)) => f64::from(v),
+        naga::Expression::Literal(naga::Literal::F64(v)) => v,
+        naga::Expression::Literal(naga::Literal::AbstractFloat(v)) => v,
+        naga::Expression::Literal(naga::Literal::AbstractInt(v)) => v as f64,
+        ref e => panic!("const {name} is not a literal: {e:?}"),
+    }
+}
+
+/// The WGSL index constants and markers are hand copies of the host's: each
+/// must equal its `ix::*`, `sig::*` or `metrics::*` original.
+#[test]
+fn kernel_constants_match_the_host() {
+    use shiftsweep::model::ix;
+    use shiftsweep::model::rhs::sig;
+    let state = [
+        ("TE1", ix::TE1),
+        ("TE2", ix::TE2),
+        ("OMEGA_E", ix::OMEGA_E),
+        ("PHI_IN", ix::PHI_IN),
+        ("OMEGA_S", ix::OMEGA_S),
+        ("OMEGA_C", ix::OMEGA_C),
+        ("DELTA", ix::DELTA),
+        ("PHI1", ix::PHI1),
+        ("PHI2", ix::PHI2),
+        ("OMEGA_M1", ix::OMEGA_M1),
+        ("OMEGA_M2", ix::OMEGA_M2),
+        ("N", ix::N),
+    ];
+    let signals = [
+        ("SIG_ENGINE_SPEED", sig::ENGINE_SPEED),
+        ("SIG_INPUT_TORQUE", sig::INPUT_TORQUE),
+        ("SIG_ROTOR_SPEED", sig::ROTOR_SPEED),
+        ("SIG_ROTOR2_SPEED", sig::ROTOR2_SPEED),
+        ("SIG_OUTPUT_TORQUE", sig::OUTPUT_TORQUE),
+        ("SIG_FRICTION_TORQUE", sig::FRICTION_TORQUE),
+        ("SIG_OWC_TORQUE", sig::OWC_TORQUE),
+        ("SIG_THRUST", sig::THRUST),
+        ("SIG_RING2_SPEED", sig::RING2_SPEED),
+        ("SIG_PRESSURE", sig::PRESSURE),
+        ("SIG_ENGINE_TORQUE", sig::ENGINE_TORQUE),
+    ];
+    assert_eq!(signals.len(), sig::N);
+    for precision in [Precision::F32, Precision::F64] {
+        let module = parse(precision);
+        for (name, v) in state.iter().chain(&signals) {
+            assert_eq!(
+                constant(&module, name),
+                *v as f64,
+                "{name} in {precision:?}"
+            );
+        }
+        assert_eq!(
+            constant(&module, "NOT_SAMPLED"),
+            shiftsweep::metrics::NOT_SAMPLED,
+            "NOT_SAMPLED in {precision:?}"
+        );
+        assert_eq!(
+            constant(&module, "UNSET"),
+            shiftsweep::metrics::UNSET,
+            "UNSET in {precision:?}"
+        );
+    }
+}
+
 /// A kernel on any adapter, software ones included; None (and a note) where
 /// the machine has none at all.
 fn kernel(precision: Precision) -> Option<Kernel> {
     match shiftsweep::gpu::adapter::choose(Request::Gpu, None, precision) {
         Ok(a) => Some(Kernel::new(a, precision).expect("the adapter opens")),
         Err(AdapterError::None) => {
-            eprintln!("skipped: no Vulkan, Metal or DX12 adapter on this machine");
+            common::skip_gpu("no Vulkan, Metal or DX12 adapter on this machine");
             None
         }
         Err(AdapterError::NoF64 { adapter }) => {
+            // A missing feature, not a missing adapter: skipped even where
+            // the GPU is required.
             eprintln!("skipped: adapter {adapter} lacks SHADER_F64");
             None
         }
@@ -269,7 +347,7 @@ fn f64_kernel_matches_twin() {
         assert_eq!(a.status, b.status);
         for (r, (x, y)) in cat.iter().zip(a.responses.iter().zip(&b.responses)) {
             match (x, y, r) {
-                (_, _, Response::Event { event, .. }) if *event < 4 => {
+                (_, _, Response::Event { event, .. }) if event.time_index().is_some() => {
                     assert_eq!(x, y, "{}", r.name())
                 }
                 (Some(x), Some(y), _) => {

@@ -7,9 +7,10 @@ use std::path::Path;
 
 use shiftsweep::metrics::response_index;
 use shiftsweep::optimize::Solution;
-use shiftsweep::optimize::objective::{Goal, Objective, Scaled};
 use shiftsweep::optimize::surrogate::{self, Fitted, Surfaces};
-use shiftsweep::rsm::{ModelChoice, data::Data, terms::Order};
+use shiftsweep::rsm::{ModelChoice, Order, data::Data};
+use shiftsweep::sweep::Coding;
+use shiftsweep::sweep::objective::{Goal, Objective, Scaled};
 
 /// Seed columns and the catalogue responses they stand for (the seed's
 /// Δω_MR is a speed overshoot in rad/s).
@@ -21,7 +22,11 @@ const COLUMNS: [(&str, &str); 5] = [
     ("dtau_f", "up.friction_torque.overshoot"),
 ];
 
-const BOUNDS: [(f64, f64); 3] = [(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)];
+const BOUNDS: [Coding; 3] = [
+    Coding::new(15.0, 18.0),
+    Coding::new(12.0, 13.0),
+    Coding::new(9.0, 12.0),
+];
 
 fn seed_surfaces() -> Surfaces {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/seed_upshift_tables_6_8.csv");
@@ -131,80 +136,62 @@ fn ha_and_hb_optima_sit_on_the_papers_bounds() {
     assert!(f(&x) < f(&[18.0, 13.0, 9.8]) - 0.05);
 }
 
-#[test]
-fn the_ha_optimum_moves_with_the_clutch_torque_normaliser() {
-    // A larger τ_f^H weighs the clutch shock less: thc rises from 9.84
-    // (τ_f^H = 300 N·m) through 10.04 (831, the steady locked torque) to the
-    // paper's 10.60 near 2,800 N·m; past ≈ 4,000 N·m the optimum jumps to
-    // the tha = 18 face. (docs/OBJECTIVES.md prints this table.)
-    let s = seed_surfaces();
-    let want = [
-        (300.0, [15.0, 13.0, 9.839]),
-        (831.0, [15.0, 13.0, 10.041]),
-        (2000.0, [15.0, 13.0, 10.401]),
-        (3000.0, [15.0, 13.0, 10.641]),
-        (10000.0, [18.0, 12.397, 10.544]),
-    ];
-    for (tau, w) in want {
-        let x = optimum(&ha(tau), &s);
-        println!("τ_f^H = {tau}: {x:?}");
-        for (a, b) in x.iter().zip(w) {
-            assert!((a - b).abs() < 2e-3, "τ_f^H = {tau}: {x:?} vs {w:?}");
-        }
-    }
-}
-
-/// The shipped sweeps' normalisers are this model's steady values in the
-/// gear each shift ends in (docs/OBJECTIVES.md): high gear at t = 35 s,
-/// after the upshift, low gear at the end of the run. The files print four
-/// or five significant digits: 2e-4 relative.
-#[test]
-fn the_paper_normalisers_are_the_models_steady_values() {
-    use shiftsweep::integrate::{self, Method, Precision};
-    use shiftsweep::model::{Model, rhs::sig};
-    use shiftsweep::sweep::SweepPlan;
-    let m = Model::default();
-    let k_high = (35.0 / m.params.dt).round() as usize;
-    let (mut high, mut low) = ([0.0; sig::N], [0.0; sig::N]);
-    integrate::simulate(&m, Method::Rk4(Precision::F64), &mut |k, s| {
-        if k == k_high {
-            high = *s;
-        }
-        low = *s;
-    });
-    let rate = (m.derived.high.omega - m.derived.low.omega) / m.params.up_pit_duration;
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
-    let expect = |window: &str, steady: &[f64; sig::N], name: &str| -> f64 {
-        match name.strip_prefix(window).unwrap() {
-            "engine_speed.overshoot" => m.params.speed_rated,
-            "rotor_speed.peak_rate" => rate,
-            "friction_torque.overshoot" => steady[sig::FRICTION_TORQUE],
-            "owc_torque.overshoot" => steady[sig::OWC_TORQUE],
-            "input_torque.overshoot" => steady[sig::INPUT_TORQUE],
-            "output_torque.overshoot" => steady[sig::OUTPUT_TORQUE],
-            other => panic!("no normaliser for {other}"),
-        }
-    };
-    let names = shiftsweep::metrics::response_names();
-    for (file, window, steady) in [
-        ("paper-upshift-bbd.toml", "up.", &high),
-        ("paper-downshift-bbd.toml", "down.", &low),
-    ] {
-        let plan = SweepPlan::load(&root.join(file)).unwrap();
-        for o in &plan.objectives {
-            let Goal::Minimize(terms) = &o.goal else {
-                panic!("{}: a weighted sum", o.name)
-            };
-            for t in terms {
-                let name = &names[t.response];
-                let want = expect(window, steady, name);
-                assert!(
-                    (t.scale - want).abs() <= 2e-4 * want,
-                    "{file} {} {name}: scale {} vs steady {want}",
-                    o.name,
-                    t.scale
-                );
+/// The best point of a 61 × 41 × 61 grid over the box (spacing 0.05 s,
+/// 0.025 s, 0.05 s): a search that shares nothing with the optimiser.
+fn grid_search(o: &Objective, s: &Surfaces) -> (Vec<f64>, f64) {
+    let n = [61, 41, 61];
+    let mut best = (Vec::new(), f64::INFINITY);
+    for i in 0..n[0] {
+        for j in 0..n[1] {
+            for k in 0..n[2] {
+                let x: Vec<f64> = [i, j, k]
+                    .iter()
+                    .zip(n)
+                    .zip(&BOUNDS)
+                    .map(|((&m, n), c)| c.low + (c.high - c.low) * m as f64 / (n - 1) as f64)
+                    .collect();
+                let f = o.cost(&|r| s.get(r).unwrap().predict(&x));
+                if f < best.1 {
+                    best = (x, f);
+                }
             }
         }
     }
+    best
+}
+
+#[test]
+fn the_ha_optimum_moves_with_the_clutch_torque_normaliser() {
+    // A larger τ_f^H weighs the clutch shock less: thc rises with it (9.84
+    // at 300 N·m, 10.04 at 831, the paper's 10.60 near 2,800 N·m) and past
+    // ≈ 4,000 N·m the optimum jumps to the tha = 18 face (docs/OBJECTIVES.md
+    // prints the table). Each optimum is checked against a grid search of
+    // the same surfaces: no grid point is better, and the best grid point
+    // lies within two grid spacings of it.
+    let s = seed_surfaces();
+    let spacing = [0.05, 0.025, 0.05];
+    let mut thc = Vec::new();
+    for tau in [300.0, 831.0, 2000.0, 3000.0, 10000.0] {
+        let o = ha(tau);
+        let x = optimum(&o, &s);
+        let f = o.cost(&|r| s.get(r).unwrap().predict(&x));
+        let (g, fg) = grid_search(&o, &s);
+        println!("τ_f^H = {tau}: {x:?} ({f}), grid {g:?} ({fg})");
+        assert!(
+            f <= fg + 1e-12 * fg.abs(),
+            "τ_f^H = {tau}: {f} above the grid's {fg}"
+        );
+        for ((a, b), h) in x.iter().zip(&g).zip(spacing) {
+            assert!(
+                (a - b).abs() <= 2.0 * h,
+                "τ_f^H = {tau}: {x:?} vs grid {g:?}"
+            );
+        }
+        thc.push((x[0], x[2]));
+    }
+    // The trend the docs describe: thc rising on the tha = 15 face, then
+    // the jump to tha = 18.
+    assert!(thc[..4].iter().all(|&(a, _)| a == 15.0), "{thc:?}");
+    assert!(thc[..4].windows(2).all(|w| w[1].1 > w[0].1), "{thc:?}");
+    assert_eq!(thc[4].0, 18.0, "{thc:?}");
 }

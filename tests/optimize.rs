@@ -3,6 +3,7 @@
 //! degenerate vertex, a nonlinear constraint, and an infeasible problem.
 
 use shiftsweep::optimize::{FEASIBILITY, Linear, Problem, Solution, minimize};
+use shiftsweep::sweep::Coding;
 
 fn optimum(problem: &Problem, starts: usize) -> (Vec<f64>, f64) {
     match minimize(problem, starts) {
@@ -35,7 +36,7 @@ fn interior_and_bound_optima_of_a_convex_quadratic() {
     ];
     let p = Problem {
         objective: &f,
-        bounds: vec![(-5.0, 5.0), (-5.0, 5.0)],
+        bounds: vec![Coding::new(-5.0, 5.0), Coding::new(-5.0, 5.0)],
         linear: vec![],
         nonlinear: vec![],
     };
@@ -43,7 +44,7 @@ fn interior_and_bound_optima_of_a_convex_quadratic() {
     // x₀ ≤ 1 active: then x₁ minimises 2(x₁ + .5)² + .5x₁ → x₁ = −0.5 − 0.125.
     let p = Problem {
         objective: &f,
-        bounds: vec![(-5.0, 1.0), (-5.0, 5.0)],
+        bounds: vec![Coding::new(-5.0, 1.0), Coding::new(-5.0, 5.0)],
         linear: vec![],
         nonlinear: vec![],
     };
@@ -53,7 +54,7 @@ fn interior_and_bound_optima_of_a_convex_quadratic() {
 #[test]
 fn linear_constraints_active_and_inactive() {
     let f = |x: &[f64]| (x[0] - 1.0).powi(2) + (x[1] - 1.0).powi(2);
-    let bounds = vec![(-3.0, 3.0), (-3.0, 3.0)];
+    let bounds = vec![Coding::new(-3.0, 3.0), Coding::new(-3.0, 3.0)];
     // x + y ≤ b.
     let sum_at_most = |b: f64| Problem {
         objective: &f,
@@ -72,7 +73,7 @@ fn linear_constraints_active_and_inactive() {
     let g = |x: &[f64]| (x[0] - 15.0).powi(2) + (x[1] - 14.0).powi(2);
     let order = Problem {
         objective: &g,
-        bounds: vec![(15.0, 18.0), (12.0, 14.0)],
+        bounds: vec![Coding::new(15.0, 18.0), Coding::new(12.0, 14.0)],
         linear: vec![Linear {
             a: vec![-1.0, 1.0],
             b: -2.0,
@@ -90,7 +91,7 @@ fn degenerate_vertex() {
     let f = |x: &[f64]| x[0] + 2.0 * x[1];
     let p = Problem {
         objective: &f,
-        bounds: vec![(0.0, 1.0), (0.0, 1.0)],
+        bounds: vec![Coding::new(0.0, 1.0), Coding::new(0.0, 1.0)],
         linear: vec![Linear {
             a: vec![-1.0, -1.0],
             b: 0.0,
@@ -109,7 +110,7 @@ fn nonlinear_constraint() {
     let disc = |x: &[f64]| x[0] * x[0] + x[1] * x[1] - 1.0;
     let p = Problem {
         objective: &f,
-        bounds: vec![(-2.0, 2.0), (-2.0, 2.0)],
+        bounds: vec![Coding::new(-2.0, 2.0), Coding::new(-2.0, 2.0)],
         linear: vec![],
         nonlinear: vec![&disc],
     };
@@ -126,7 +127,7 @@ fn multistart_finds_the_global_minimum_of_a_non_convex_function() {
     let f = |x: &[f64]| (x[0] * x[0] - 1.0).powi(2) + 0.3 * x[0] + (x[1] - 0.25).powi(2);
     let p = Problem {
         objective: &f,
-        bounds: vec![(-0.5, 2.0), (-1.0, 1.0)],
+        bounds: vec![Coding::new(-0.5, 2.0), Coding::new(-1.0, 1.0)],
         linear: vec![],
         nonlinear: vec![],
     };
@@ -135,7 +136,7 @@ fn multistart_finds_the_global_minimum_of_a_non_convex_function() {
     close(&optimum(&p, 1).0, &[right, 0.25]);
     let p = Problem {
         objective: &f,
-        bounds: vec![(-2.0, 2.0), (-1.0, 1.0)],
+        bounds: vec![Coding::new(-2.0, 2.0), Coding::new(-1.0, 1.0)],
         linear: vec![],
         nonlinear: vec![],
     };
@@ -157,7 +158,7 @@ fn an_infeasible_problem_is_reported_as_infeasible() {
     let f = |x: &[f64]| x[0] + x[1];
     let p = Problem {
         objective: &f,
-        bounds: vec![(0.0, 1.0), (0.0, 1.0)],
+        bounds: vec![Coding::new(0.0, 1.0), Coding::new(0.0, 1.0)],
         linear: vec![Linear {
             a: vec![1.0, 1.0],
             b: -3.0,
@@ -172,10 +173,10 @@ fn an_infeasible_problem_is_reported_as_infeasible() {
 
 #[test]
 fn surrogate_and_simulator_optima_agree_where_the_surface_is_exact() {
-    use shiftsweep::optimize::objective::{Goal, Objective, Scaled};
     use shiftsweep::optimize::pattern::{self, Settings};
     use shiftsweep::optimize::surrogate::{self, Fitted, Surfaces};
-    use shiftsweep::rsm::{ModelChoice, data::Data, terms::Coding, terms::Order};
+    use shiftsweep::rsm::{ModelChoice, Order, data::Data};
+    use shiftsweep::sweep::objective::{Goal, Objective, Scaled};
     // A "simulator" that is a quadratic: its Box–Behnken fit is exact, so
     // both paths minimise the same function, one by interior point on the
     // fitted polynomial, one by pattern search on the function itself.
@@ -185,11 +186,12 @@ fn surrogate_and_simulator_optima_agree_where_the_surface_is_exact() {
             + 0.5 * (x[2] - 13.0).powi(2)
             + 0.4 * (x[0] - 16.2) * (x[1] - 12.9)
     };
-    let bounds = [(15.0, 18.0), (12.0, 13.0), (9.0, 12.0)];
-    let coding: Vec<Coding> = bounds
-        .iter()
-        .map(|&(low, high)| Coding { low, high })
-        .collect();
+    let bounds = [
+        Coding::new(15.0, 18.0),
+        Coding::new(12.0, 13.0),
+        Coding::new(9.0, 12.0),
+    ];
+    let coding = bounds.to_vec();
     let design = shiftsweep::sweep::design::bbd(3, 3);
     let xs: Vec<Vec<f64>> = design
         .iter()
@@ -230,12 +232,8 @@ fn surrogate_and_simulator_optima_agree_where_the_surface_is_exact() {
     close(&sur.x, &want);
     // The pattern search stops at mesh 1e-3 (coded): within that times
     // half the range of each factor.
-    for ((a, b), (l, h)) in sim.x.iter().zip(&want).zip(bounds) {
-        assert!(
-            (a - b).abs() <= 1e-3 * 0.5 * (h - l),
-            "{:?} vs {want:?}",
-            sim.x
-        );
+    for ((a, b), c) in sim.x.iter().zip(&want).zip(bounds) {
+        assert!((a - b).abs() <= 1e-3 * c.half(), "{:?} vs {want:?}", sim.x);
     }
     assert!(sim.cost - sur.value <= 1e-5);
 }

@@ -4,7 +4,7 @@
 
 use shiftsweep::integrate::reference::{self, EventKind, Tolerance};
 use shiftsweep::integrate::{Precision, budget, lockstep};
-use shiftsweep::metrics::{Metric, Response, Status, catalogue};
+use shiftsweep::metrics::{EventMetric, Metric, Response, Status, catalogue};
 use shiftsweep::model::rhs::{ClutchMode, sig};
 use shiftsweep::model::{Model, Params, ix};
 
@@ -187,7 +187,10 @@ fn lockstep_converges_to_reference() {
                 Response::Signal { signal, metric, .. } if metric != Metric::PeakRate => {
                     (x - y).abs() / y.abs().max(1e-3 * scales[signal])
                 }
-                Response::Event { event: 4, .. } => (x - y).abs() / y.abs(),
+                Response::Event {
+                    event: EventMetric::ClutchEnergy,
+                    ..
+                } => (x - y).abs() / y.abs(),
                 Response::Event { .. } => {
                     assert!(
                         x >= y - 1e-6 && x <= y + dt + 1e-6,

@@ -6,8 +6,8 @@ use std::path::Path;
 use shiftsweep::rsm::anova::PureError;
 use shiftsweep::rsm::data::Data;
 use shiftsweep::rsm::fit::{Fit, FitError};
-use shiftsweep::rsm::terms::{Coding, Order};
 use shiftsweep::rsm::{ModelChoice, analyse};
+use shiftsweep::{rsm::Order, sweep::Coding};
 
 fn seed(file: &str, factors: [&str; 3], response: &str) -> Data {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -120,14 +120,35 @@ fn indices_of_the_simulator_and_of_the_surface() {
         // for thb. The bootstrap interval is the estimate's 95 % error range
         // (conservative on a Sobol' sequence, whose error it cannot see), so
         // the closed form must lie inside it.
-        let total = 3.0 + 25.0 / 3.0;
+        //
+        // The interval must also be as narrow as N = 256 rows allow. With
+        // zᵢ = aᵢ(xᵢ − mᵢ) uniform on [−c, c] (E z² = v = c²/3, E z⁴ = 9v²/5)
+        // and S = v/V, the estimators are means of N independent summands
+        // (the bootstrap treats rows so) whose standard deviations are:
+        // - Jansen's total, (z_A − z_B)²/2V: E d⁴ = 2E z⁴ + 6v² = 9.6v², so
+        //   sd = √(9.6 − 4)/2 · S = 1.183·S;
+        // - the first order, (z_B + R)(z_B − z_A)/V with R the other factors'
+        //   part (variance V − v): E[(·)²] = 2.8v² + 2v(V − v), so
+        //   sd = √(2S − 0.2S²).
+        // A 95 % interval spans about 2·1.96·sd/√N; half as much again
+        // covers the bootstrap's own noise and the estimated V.
+        let total: f64 = 3.0 + 25.0 / 3.0;
+        let n = 256f64;
         for (name, exact) in [("tha", 3.0 / total), ("thb", 25.0 / 3.0 / total)] {
-            for key in ["S1", "ST"] {
+            for (key, sd) in [
+                ("S1", (2.0 * exact - 0.2 * exact * exact).sqrt()),
+                ("ST", ((9.6f64 - 4.0).sqrt() / 2.0) * exact),
+            ] {
                 let ci = &f[name]["surface"][format!("{key}_ci")];
                 let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
                 assert!(
                     lo <= exact && exact <= hi,
                     "{r}: surface {key}({name}) in [{lo}, {hi}], exact {exact}"
+                );
+                let width = 1.5 * 2.0 * 1.96 * sd / n.sqrt();
+                assert!(
+                    hi - lo <= width,
+                    "{r}: surface {key}({name}) interval [{lo}, {hi}] wider than {width}"
                 );
             }
         }

@@ -7,7 +7,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::integrate::consts::{Arr, RunConsts, flat_struct};
-use crate::metrics::{Outcome, Precision, SignalSummary, StatusFlags, WindowSummary, grid_time};
+use crate::metrics::{Lockstepped, NOT_SAMPLED, Outcome, Precision, SignalSummary, UNSET};
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
 
@@ -35,10 +35,6 @@ flat_struct! {
         pub overspeed: T,
     }
 }
-
-/// The value of `mode_at_up_end` and `delta_at_down_end` before their sample:
-/// neither a mode (−1, 0, 1) nor a δ (≤ 0).
-pub const NOT_SAMPLED: f64 = 2.0;
 
 /// The uniform of one dispatch: steps k0..k1 (the final sample where k1 is the
 /// last step) of the first `runs` runs of the bound buffers, and [`ONE`].
@@ -79,7 +75,7 @@ pub fn initial_state(m: &Model) -> RunState<f64> {
     RunState {
         y: Arr(std::array::from_fn(|i| y0[i])),
         mode: -1.0,
-        events: Arr([-1.0; 8]),
+        events: Arr([UNSET; 8]),
         mode_at_up_end: NOT_SAMPLED,
         delta_at_down_end: NOT_SAMPLED,
         ..RunState::default()
@@ -124,30 +120,26 @@ pub fn outcome<E: DeviceFloat>(bytes: &[u8], dt: f64, precision: Precision) -> O
         .map(E::to_f64)
         .collect();
     let s = RunState::from_fn(|i| v[i]);
-    let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
-        signals: std::array::from_fn(|i| {
-            let j = w * sig::N + i;
-            SignalSummary {
-                first: s.first[j],
-                last: s.last[j],
-                max: s.max[j],
-                min: s.min[j],
-                peak_rate: s.rate[j],
-            }
+    debug_assert_eq!(ix::N, 11);
+    Lockstepped {
+        signals: std::array::from_fn(|w| {
+            std::array::from_fn(|i| {
+                let j = w * sig::N + i;
+                SignalSummary {
+                    first: s.first[j],
+                    last: s.last[j],
+                    max: s.max[j],
+                    min: s.min[j],
+                    peak_rate: s.rate[j],
+                }
+            })
         }),
-        events: std::array::from_fn(|e| {
-            let k = s.events[w * 4 + e];
-            (k >= 0.0).then(|| grid_time(k as usize, dt))
-        }),
-        clutch_energy: s.clutch_energy[w],
-    });
-    let sampled = |x: f64| x != NOT_SAMPLED;
-    let flags = StatusFlags {
+        events: std::array::from_fn(|w| std::array::from_fn(|e| s.events[w * 4 + e])),
+        clutch_energy: [s.clutch_energy[0], s.clutch_energy[1]],
+        mode_at_up_end: s.mode_at_up_end,
+        delta_at_down_end: s.delta_at_down_end,
         non_finite: s.non_finite != 0.0,
         overspeed: s.overspeed != 0.0,
-        locked_at_up_end: sampled(s.mode_at_up_end).then_some(s.mode_at_up_end == 0.0),
-        engaged_at_down_end: sampled(s.delta_at_down_end).then_some(s.delta_at_down_end < 0.0),
-    };
-    debug_assert_eq!(ix::N, 11);
-    Outcome::new(&windows, &flags, precision)
+    }
+    .outcome(dt, precision)
 }

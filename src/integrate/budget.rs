@@ -44,7 +44,7 @@
 //! shifted-switch allowance ([`check_with`]). Bounding the sub-step shift from
 //! the run itself (ω̇_R1 at the crossing) would make this exact.
 
-use crate::metrics::{EVENT_METRICS, Metric, Outcome, Response, WINDOWS, catalogue};
+use crate::metrics::{EventMetric, Metric, Outcome, Response, WINDOWS, catalogue};
 use crate::model::Model;
 use crate::model::rhs::sig;
 
@@ -101,7 +101,10 @@ pub fn f32_tolerance(m: &Model, response: Response, value: f64, shifted: bool) -
             };
             floor + (DRIFT + if shifted { shift } else { 0.0 }) * value.abs()
         }
-        Response::Event { event, .. } if EVENT_METRICS[event] == "clutch_energy" => {
+        Response::Event {
+            event: EventMetric::ClutchEnergy,
+            ..
+        } => {
             // A sum of μ_d·N·|ω_R2|·dt: each term good to effect 1 on ω_R2, the sum to effect 2.
             let c = condition_scales(m);
             let n_max = crate::model::schedule::normal_capacity(&m.params, m.params.pressure_max);
@@ -152,7 +155,7 @@ pub fn check_with(
     let mut shifted = [assume_shifted; WINDOWS.len()];
     for (r, (a, b)) in cat.iter().zip(low.responses.iter().zip(&high.responses)) {
         if let Response::Event { window, event } = *r
-            && EVENT_METRICS[event] != "clutch_energy"
+            && event != EventMetric::ClutchEnergy
             && a != b
         {
             for s in shifted.iter_mut().skip(window) {
@@ -228,9 +231,10 @@ pub fn reference_tolerance(
                     .abs()
                     .max(CONVERGED_FLOOR * condition_scales(m)[signal])
         }
-        Response::Event { event, .. } if EVENT_METRICS[event] == "clutch_energy" => {
-            CONVERGED * per_ms * value.abs()
-        }
+        Response::Event {
+            event: EventMetric::ClutchEnergy,
+            ..
+        } => CONVERGED * per_ms * value.abs(),
         Response::Event { .. } => dt * (1.0 + 1e-6),
     };
     let f32_part = match precision {

@@ -18,7 +18,7 @@ use seq_macro::seq;
 use super::consts::RunConsts;
 use super::lanes::{Element, Mask, Pack};
 use crate::metrics::{
-    Outcome, Precision, SignalSummary, StatusFlags, WindowSummary, grid_time, windows_of,
+    Lockstepped, NOT_SAMPLED, Outcome, Precision, SignalSummary, UNSET, windows_of,
 };
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
@@ -60,7 +60,7 @@ struct Accumulators<E, const W: usize> {
     rate: [[Pack<E, W>; sig::N]; 2],
     prev: [Pack<E, W>; sig::N],
     /// lock, unlock, engage, release: the first step end k+1 in the window at
-    /// which each happened (a whole number, exact in f32 to 2²⁴ steps), NaN if none.
+    /// which each happened (a whole number, exact in f32 to 2²⁴ steps), UNSET if none.
     events: [[Pack<E, W>; 4]; 2],
     clutch_energy: [Pack<E, W>; 2],
     non_finite: Mask<W>,
@@ -122,12 +122,18 @@ pub struct GridMismatch {
     pub what: &'static str,
 }
 
-/// A batch of runs advanced together, in precision E with W lanes per group.
+// The seq! loops below count to 11.
 const _: () = assert!(
     ix::N == 11 && sig::N == 11,
     "the seq! loops below count to 11"
 );
 
+/// Lanes per group in f32: one AVX-512 register of 16 floats.
+pub const LANES_F32: usize = 16;
+/// Lanes per group in f64: one AVX-512 register of 8 doubles.
+pub const LANES_F64: usize = 8;
+
+/// A batch of runs advanced together, in precision E with W lanes per group.
 pub struct Lockstep<E: Element, const W: usize> {
     groups: Vec<Group<E, W>>,
     runs: usize,
@@ -156,7 +162,7 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
         })
     }
 
-    /// The number of steps of the whole span and the steps taken so far.
+    /// The steps taken so far and the number of steps of the whole span.
     pub fn progress(&self) -> (usize, usize) {
         (self.k, self.grid.steps)
     }
@@ -192,11 +198,11 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
 ///
 /// Not generic, so that callers outside this crate (tests, benches) link the
 /// instances compiled here instead of compiling the integrator again: f32 in
-/// groups of 16 lanes (one AVX-512 register), f64 in groups of 8.
+/// groups of [`LANES_F32`], f64 in groups of [`LANES_F64`].
 pub fn run(models: &[Model], precision: Precision) -> Result<Vec<Outcome>, GridMismatch> {
     Ok(match precision {
-        Precision::F32 => Lockstep::<f32, 16>::new(models)?.finish(),
-        Precision::F64 => Lockstep::<f64, 8>::new(models)?.finish(),
+        Precision::F32 => Lockstep::<f32, LANES_F32>::new(models)?.finish(),
+        Precision::F64 => Lockstep::<f64, LANES_F64>::new(models)?.finish(),
     })
 }
 
@@ -228,8 +234,26 @@ fn run_traced<E: Element>(model: &Model, trace: &mut dyn FnMut(usize, &[f64; sig
     g.outcome(0, grid.dt)
 }
 
+/// The vector instruction sets the lockstep integrator is compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    Avx512,
+    Avx2,
+    Baseline,
+}
+
+impl Isa {
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2 => "avx2",
+            Isa::Baseline => "baseline",
+        }
+    }
+}
+
 /// The vector instruction set the lockstep integrator uses on this processor.
-pub fn vector_isa() -> &'static str {
+pub fn vector_isa() -> Isa {
     dispatch::isa()
 }
 
@@ -238,23 +262,23 @@ pub fn vector_isa() -> &'static str {
 /// floating-point contraction happens in any of them, so all three give the
 /// same bits.
 mod dispatch {
-    use super::{Element, Grid, Group};
+    use super::{Element, Grid, Group, Isa};
 
     /// The instruction set `advance` picks on this processor.
-    pub(super) fn isa() -> &'static str {
+    pub(super) fn isa() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f")
                 && std::arch::is_x86_feature_detected!("avx512dq")
                 && std::arch::is_x86_feature_detected!("avx512vl")
             {
-                return "avx512";
+                return Isa::Avx512;
             }
             if std::arch::is_x86_feature_detected!("avx2") {
-                return "avx2";
+                return Isa::Avx2;
             }
         }
-        "baseline"
+        Isa::Baseline
     }
 
     pub(super) fn advance<E: Element, const W: usize>(
@@ -266,10 +290,10 @@ mod dispatch {
         #[cfg(target_arch = "x86_64")]
         match isa() {
             // SAFETY: `isa` detected the features on this processor.
-            "avx512" => return unsafe { advance_avx512(g, grid, k0, k1) },
+            Isa::Avx512 => return unsafe { advance_avx512(g, grid, k0, k1) },
             // SAFETY: as above.
-            "avx2" => return unsafe { advance_avx2(g, grid, k0, k1) },
-            _ => {}
+            Isa::Avx2 => return unsafe { advance_avx2(g, grid, k0, k1) },
+            Isa::Baseline => {}
         }
         g.advance(grid, k0, k1)
     }
@@ -314,7 +338,8 @@ impl<E: Element, const W: usize> Group<E, W> {
         for (i, v) in y.iter_mut().enumerate() {
             *v = f(&|m| m.derived.initial_state(&m.params)[i]);
         }
-        let nan = Pack::splat(E::from_f64(f64::NAN));
+        let unset = Pack::splat(E::from_f64(UNSET));
+        let not_sampled = Pack::splat(E::from_f64(NOT_SAMPLED));
         let zero = [[Pack::default(); sig::N]; 2];
         Group {
             c,
@@ -330,12 +355,12 @@ impl<E: Element, const W: usize> Group<E, W> {
                 min: zero,
                 rate: zero,
                 prev: [Pack::default(); sig::N],
-                events: [[nan; 4]; 2],
+                events: [[unset; 4]; 2],
                 clutch_energy: [Pack::default(); 2],
                 non_finite: Mask::splat(false),
                 overspeed: Mask::splat(false),
-                mode_at_up_end: nan,
-                delta_at_down_end: nan,
+                mode_at_up_end: not_sampled,
+                delta_at_down_end: not_sampled,
             },
         }
     }
@@ -629,7 +654,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             }
             for (e, happened) in [lock, unlock, engage, release].into_iter().enumerate() {
                 let cur = self.acc.events[w][e];
-                let unset = cur.ne(cur);
+                let unset = cur.eq(P::from_f64(UNSET));
                 self.acc.events[w][e] = P::select(happened & unset, k1f, cur);
             }
         }
@@ -662,29 +687,24 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn outcome(&self, lane: usize, dt: f64) -> Outcome {
         let a = &self.acc;
         let v = |p: &P<E, W>| p.0[lane].to_f64();
-        let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
-            signals: std::array::from_fn(|i| SignalSummary {
-                first: v(&a.first[w][i]),
-                last: v(&a.last[w][i]),
-                max: v(&a.max[w][i]),
-                min: v(&a.min[w][i]),
-                peak_rate: v(&a.rate[w][i]),
+        Lockstepped {
+            signals: std::array::from_fn(|w| {
+                std::array::from_fn(|i| SignalSummary {
+                    first: v(&a.first[w][i]),
+                    last: v(&a.last[w][i]),
+                    max: v(&a.max[w][i]),
+                    min: v(&a.min[w][i]),
+                    peak_rate: v(&a.rate[w][i]),
+                })
             }),
-            events: std::array::from_fn(|e| {
-                let k = v(&a.events[w][e]);
-                (!k.is_nan()).then(|| grid_time(k as usize, dt))
-            }),
-            clutch_energy: v(&a.clutch_energy[w]),
-        });
-        let up_end = v(&a.mode_at_up_end);
-        let down_end = v(&a.delta_at_down_end);
-        let flags = StatusFlags {
+            events: a.events.map(|w| w.map(|k| v(&k))),
+            clutch_energy: a.clutch_energy.map(|e| v(&e)),
+            mode_at_up_end: v(&a.mode_at_up_end),
+            delta_at_down_end: v(&a.delta_at_down_end),
             non_finite: a.non_finite.0[lane],
             overspeed: a.overspeed.0[lane],
-            locked_at_up_end: (!up_end.is_nan()).then_some(up_end == 0.0),
-            engaged_at_down_end: (!down_end.is_nan()).then_some(down_end < 0.0),
-        };
-        Outcome::new(&windows, &flags, E::PRECISION)
+        }
+        .outcome(dt, E::PRECISION)
     }
 }
 

@@ -4,6 +4,7 @@
 
 pub mod budget;
 pub mod consts;
+pub mod dp5;
 pub mod lanes;
 pub mod lockstep;
 pub mod reference;

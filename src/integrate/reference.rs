@@ -6,6 +6,7 @@
 //! lockstep integrator; the clutch energy and the energy ledger are integrated
 //! as quadratures.
 
+use super::dp5;
 use crate::metrics::{Accumulator, Outcome, StatusFlags, grid_time};
 use crate::model::rhs::{ClutchMode, Eval, OwcRegime, sig};
 use crate::model::{Model, ix, schedule};
@@ -100,84 +101,8 @@ pub struct Sample<'a> {
     pub ledger: Ledger,
 }
 
-// Dormand–Prince 5(4) tableau.
-const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
-const A: [[f64; 6]; 7] = [
-    [0.0; 6],
-    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [
-        19372.0 / 6561.0,
-        -25360.0 / 2187.0,
-        64448.0 / 6561.0,
-        -212.0 / 729.0,
-        0.0,
-        0.0,
-    ],
-    [
-        9017.0 / 3168.0,
-        -355.0 / 33.0,
-        46732.0 / 5247.0,
-        49.0 / 176.0,
-        -5103.0 / 18656.0,
-        0.0,
-    ],
-    [
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-    ],
-];
-/// y5 − y4 weights.
-const E: [f64; 7] = [
-    71.0 / 57600.0,
-    0.0,
-    -71.0 / 16695.0,
-    71.0 / 1920.0,
-    -17253.0 / 339200.0,
-    22.0 / 525.0,
-    -1.0 / 40.0,
-];
-/// Dense-output weights (Hairer's dopri5 `contd5`).
-const D: [f64; 7] = [
-    -12715105075.0 / 11282082432.0,
-    0.0,
-    87487479700.0 / 32700410799.0,
-    -10690763975.0 / 1880347072.0,
-    701980252875.0 / 199316789632.0,
-    -1453857185.0 / 822651844.0,
-    69997945.0 / 29380423.0,
-];
-
-/// One Dormand–Prince step and what its dense output needs.
-struct Step {
-    t: f64,
-    h: f64,
-    y0: Y,
-    y1: Y,
-    k: [Y; 7],
-    err: f64,
-}
-
-impl Step {
-    /// The 4th-order continuous extension at t0 + θh.
-    fn dense(&self, theta: f64) -> Y {
-        let mut out = [0.0; NQ];
-        for i in 0..NQ {
-            let r1 = self.y1[i] - self.y0[i];
-            let r2 = self.h * self.k[0][i] - r1;
-            let r3 = r1 - self.h * self.k[6][i] - r2;
-            let r4 = self.h * (0..7).map(|j| D[j] * self.k[j][i]).sum::<f64>();
-            out[i] = self.y0[i]
-                + theta * (r1 + (1.0 - theta) * (r2 + theta * (r3 + (1.0 - theta) * r4)));
-        }
-        out
-    }
-}
+/// One Dormand–Prince step of the augmented state.
+type Step = dp5::Step<NQ>;
 
 /// The discrete part of the state: clutch mode and one-way clutch regime.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -214,34 +139,15 @@ impl Integrator<'_> {
     }
 
     fn step(&self, t: f64, y0: &Y, k0: &Y, h: f64, r: Regime) -> Step {
-        let mut k = [[0.0; NQ]; 7];
-        k[0] = *k0;
-        for s in 1..7 {
-            let mut ys = *y0;
-            for (i, v) in ys.iter_mut().enumerate() {
-                *v += h * (0..s).map(|j| A[s][j] * k[j][i]).sum::<f64>();
-            }
-            k[s] = self.f(t + C[s] * h, &ys, r);
-            if s == 6 {
-                // FSAL: stage 7 is evaluated at y1 itself.
-                let y1 = ys;
-                let mut err = 0.0;
-                for i in 0..NQ {
-                    let e = h * (0..7).map(|j| E[j] * k[j][i]).sum::<f64>();
-                    let sc = self.tol.rtol * (self.scale[i] + y0[i].abs().max(y1[i].abs()));
-                    err += (e / sc).powi(2);
-                }
-                return Step {
-                    t,
-                    h,
-                    y0: *y0,
-                    y1,
-                    k,
-                    err: (err / NQ as f64).sqrt(),
-                };
-            }
-        }
-        unreachable!()
+        dp5::step(
+            &|t, y| self.f(t, y, r),
+            t,
+            y0,
+            k0,
+            h,
+            self.tol.rtol,
+            &self.scale,
+        )
     }
 
     /// Event functions of the current regime: positive inside it; the regime
@@ -450,20 +356,11 @@ pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample
             if g1 > 0.0 {
                 continue;
             }
-            // Bisection on the dense output; the right end is kept just past the root.
-            let (mut a, mut b) = (0.0f64, 1.0f64);
-            for _ in 0..60 {
-                let m = 0.5 * (a + b);
-                let ym = st.dense(m);
-                if int.guards(t + m * st.h, &ym, r)[gi].0 > 0.0 {
-                    a = m;
-                } else {
-                    b = m;
-                }
-                if (b - a) * st.h < 1e-13 * t_end.max(1.0) {
-                    break;
-                }
-            }
+            let b = dp5::locate(
+                &st,
+                &|t, y| int.guards(t, y, r)[gi].0,
+                1e-13 * t_end.max(1.0),
+            );
             let te = t + b * st.h;
             if hit.is_none_or(|(th, _)| te < th) {
                 hit = Some((te, kind));

@@ -3,8 +3,29 @@
 //! `sweep::design::grid` orders its runs), and each response's value at every
 //! point, read from a results CSV.
 
-use crate::rsm::data::Table;
+use thiserror::Error;
+
+use crate::results::Table;
 use crate::sweep::SweepPlan;
+use crate::sweep::spec::DesignKind;
+
+/// A sweep that is not a grid, or data that does not lie on its grid.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum LatticeError {
+    #[error(
+        "[design] kind = \"{0}\": a map needs a grid design (kind = \"grid\"), \
+         whose runs cover every combination of the factors' levels"
+    )]
+    NotAGrid(DesignKind),
+    #[error("data row {}: {factor} = {value} is not a level of the grid", .row + 1)]
+    OffGrid {
+        row: usize,
+        factor: String,
+        value: f64,
+    },
+    #[error("data row {}: a second row for the same grid point", .row + 1)]
+    Twice { row: usize },
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lattice {
@@ -17,13 +38,10 @@ pub type Field = Vec<Option<f64>>;
 
 impl Lattice {
     /// The lattice of a grid sweep; `Err` names the design of any other.
-    pub fn of(plan: &SweepPlan) -> Result<Lattice, String> {
-        if plan.design.kind() != "grid" {
-            return Err(format!(
-                "[design] kind = \"{}\": a map needs a grid design (kind = \"grid\"), \
-                 whose runs cover every combination of the factors' levels",
-                plan.design.kind()
-            ));
+    pub fn of(plan: &SweepPlan) -> Result<Lattice, LatticeError> {
+        let kind = plan.design.kind();
+        if kind != DesignKind::Grid {
+            return Err(LatticeError::NotAGrid(kind));
         }
         let levels = (0..plan.factors.len())
             .map(|k| {
@@ -55,6 +73,15 @@ impl Lattice {
             .fold(0, |acc, (&i, l)| acc * l.len() + i)
     }
 
+    /// The level indices of the point with flat index `i` (the inverse of
+    /// [`Lattice::index`]).
+    pub fn unflatten(&self, mut i: usize, m: &mut [usize]) {
+        for (k, l) in self.levels.iter().enumerate().rev() {
+            m[k] = i % l.len();
+            i /= l.len();
+        }
+    }
+
     /// The level index of `x` along factor `k`, if `x` is one of its levels
     /// (to 1e-9 of the factor's range: the CSV holds them round-trip exact).
     pub fn level(&self, k: usize, x: f64) -> Option<usize> {
@@ -76,28 +103,22 @@ impl Lattice {
     /// Every response column of `table` over the lattice, and the number of
     /// lattice points the table has no row for. A row off the lattice, or a
     /// second row for one point, is an error naming its row.
-    pub fn fields(&self, table: &Table) -> Result<(Vec<Field>, usize), String> {
+    pub fn fields(&self, table: &Table) -> Result<(Vec<Field>, usize), LatticeError> {
         let mut fields = vec![vec![None; self.len()]; table.columns.len()];
         let mut seen = vec![false; self.len()];
         let mut m = vec![0; self.dims()];
         for r in 0..table.rows() {
             let x = table.row(r);
             for (k, slot) in m.iter_mut().enumerate() {
-                *slot = self.level(k, x[k]).ok_or_else(|| {
-                    format!(
-                        "data row {}: {} = {} is not a level of the grid",
-                        r + 1,
-                        table.factors[k],
-                        x[k]
-                    )
+                *slot = self.level(k, x[k]).ok_or_else(|| LatticeError::OffGrid {
+                    row: r,
+                    factor: table.factors[k].clone(),
+                    value: x[k],
                 })?;
             }
             let i = self.index(&m);
             if std::mem::replace(&mut seen[i], true) {
-                return Err(format!(
-                    "data row {}: a second row for the same grid point",
-                    r + 1
-                ));
+                return Err(LatticeError::Twice { row: r });
             }
             if table.ok(r) {
                 for (f, col) in fields.iter_mut().zip(&table.columns) {

@@ -11,12 +11,13 @@ use thiserror::Error;
 
 use crate::metrics::{Outcome, Precision, Status, catalogue, response_names};
 use crate::model::key_unit;
-use crate::optimize::objective::Objective;
 use crate::optimize::simulator;
 use crate::optimize::surrogate::Surfaces;
 use crate::report::plot::{self, Axes, Mark, PlotError};
-use crate::report::{AtomicFile, fmt_float, short};
+use crate::report::short;
+use crate::results::{AtomicFile, fmt_float};
 use crate::sweep::SweepPlan;
+use crate::sweep::objective::Objective;
 use lattice::{Field, Lattice, partial};
 
 /// Levels per axis of a map of the fitted surfaces.
@@ -178,7 +179,7 @@ pub fn grid_optimum(
         for (&r, f) in plan.responses.iter().zip(fields) {
             outcome.responses[r] = f[i];
         }
-        unflatten(lattice, i, &mut m);
+        lattice.unflatten(i, &mut m);
         let x: Vec<f64> = m
             .iter()
             .enumerate()
@@ -191,17 +192,9 @@ pub fn grid_optimum(
         }
     }
     best.map(|(i, c)| {
-        unflatten(lattice, i, &mut m);
+        lattice.unflatten(i, &mut m);
         (m, objective.value(c))
     })
-}
-
-/// The level indices of flat index `i`.
-fn unflatten(lattice: &Lattice, mut i: usize, m: &mut [usize]) {
-    for (k, l) in lattice.levels.iter().enumerate().rev() {
-        m[k] = i % l.len();
-        i /= l.len();
-    }
 }
 
 #[derive(Debug, Error)]
@@ -237,13 +230,7 @@ pub fn response_label(r: usize) -> String {
 
 /// The fixed factors of a slice, `thc = 10.5`, for titles.
 fn fixed_text(plan: &SweepPlan, s: &Slice) -> String {
-    let parts: Vec<String> = plan
-        .factors
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| !s.axes.contains(k))
-        .map(|(k, f)| format!("{} = {}", f.name, short(s.at[k])))
-        .collect();
+    let parts = plan.assignments(&s.at, |k| !s.axes.contains(&k), short);
     if parts.is_empty() {
         String::new()
     } else {
@@ -280,38 +267,44 @@ pub fn write_slice(
         xs: &s.xs,
         ys: &s.ys,
     };
-    // Optima at one point share a mark: `Ha, Hb optimum`.
-    let mut merged: Vec<Optimum> = Vec::new();
+    // Optima at one place of the slice share a mark, and its label names
+    // each: `Ha, Hb optimum` where they coincide, `Ha optimum; Hb optimum
+    // (tha = 18)` where they differ off the slice.
+    let mut marks: Vec<Mark> = Vec::new();
+    let mut labels: Vec<Vec<(Vec<String>, Vec<&str>)>> = Vec::new();
     for o in optima {
-        match merged.iter_mut().find(|m| m.x == o.x) {
-            Some(m) => m.name = format!("{}, {}", m.name, o.name),
-            None => merged.push(Optimum {
-                name: o.name.clone(),
-                x: o.x.clone(),
-            }),
+        let off = plan.assignments(&o.x, |k| !s.axes.contains(&k) && o.x[k] != s.at[k], short);
+        let i = match marks.iter().position(|m| m.x == o.x[a] && m.y == o.x[b]) {
+            Some(i) => i,
+            None => {
+                marks.push(Mark {
+                    x: o.x[a],
+                    y: o.x[b],
+                    label: String::new(),
+                });
+                labels.push(Vec::new());
+                marks.len() - 1
+            }
+        };
+        match labels[i].iter_mut().find(|(x, _)| *x == off) {
+            Some((_, names)) => names.push(&o.name),
+            None => labels[i].push((off, vec![&o.name])),
         }
     }
-    let marks: Vec<Mark> = merged
-        .iter()
-        .map(|o| {
-            let off: Vec<String> = plan
-                .factors
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| !s.axes.contains(k) && o.x[*k] != s.at[*k])
-                .map(|(k, f)| format!("{} = {}", f.name, short(o.x[k])))
-                .collect();
-            Mark {
-                x: o.x[a],
-                y: o.x[b],
-                label: if off.is_empty() {
-                    format!("{} optimum", o.name)
+    for (m, parts) in marks.iter_mut().zip(&labels) {
+        let parts: Vec<String> = parts
+            .iter()
+            .map(|(off, names)| {
+                let names = names.join(", ");
+                if off.is_empty() {
+                    format!("{names} optimum")
                 } else {
-                    format!("{} optimum ({})", o.name, off.join(", "))
-                },
-            }
-        })
-        .collect();
+                    format!("{names} optimum ({})", off.join(", "))
+                }
+            })
+            .collect();
+        m.label = parts.join("; ");
+    }
     let mut files = Vec::new();
     let fixed = fixed_text(plan, s);
     for (ri, &r) in plan.responses.iter().enumerate() {
@@ -436,6 +429,78 @@ pub fn mid_levels(plan: &SweepPlan, lattice: &Lattice) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 7×5 grid of tha × thb with one objective: minimise r0 + r1 subject
+    /// to `thb <= tha - 3` and `up.lock_time <= 20`.
+    fn grid_plan() -> SweepPlan {
+        SweepPlan::parse(
+            include_str!("../../tests/data/grid-optimum.toml"),
+            "tests/data/grid-optimum.toml",
+        )
+        .unwrap()
+    }
+
+    /// grid_optimum against a brute-force search written out here: every
+    /// point, its constraints checked by hand, a missing value and an
+    /// infeasible point lower than the answer included.
+    #[test]
+    fn grid_optimum_is_the_best_feasible_ok_point() {
+        let plan = grid_plan();
+        let lattice = Lattice::of(&plan).unwrap();
+        let n = lattice.len();
+        let mut m = vec![0; 2];
+        let point = |i: usize, m: &mut Vec<usize>| {
+            lattice.unflatten(i, m);
+            [lattice.levels[0][m[0]], lattice.levels[1][m[1]]]
+        };
+        // A bowl centred at (17.5, 12.9), where the lock time breaks its
+        // bound (tha > 17): the unconstrained minimum is no answer.
+        let (mut y, mut lock) = (vec![None; n], vec![None; n]);
+        for i in 0..n {
+            let [a, b] = point(i, &mut m);
+            y[i] = Some((a - 17.5).powi(2) + 4.0 * (b - 12.9).powi(2));
+            lock[i] = Some(if a > 17.0 { 25.0 } else { 15.0 });
+        }
+        let mut want: Option<(usize, f64)> = None;
+        for i in 0..n {
+            let [a, b] = point(i, &mut m);
+            let (Some(v), Some(l)) = (y[i], lock[i]) else {
+                continue;
+            };
+            if b <= a - 3.0 && l <= 20.0 && want.is_none_or(|(_, w)| v < w) {
+                want = Some((i, v));
+            }
+        }
+        let (wi, wv) = want.unwrap();
+        let (lo, _) = y
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.map(|v| (i, v)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert_ne!(lo, wi, "the constraints must exclude the bowl's bottom");
+        // Remove the brute-force answer (a failed run): the next best must come out.
+        y[wi] = None;
+        let mut next: Option<(usize, f64)> = None;
+        for i in 0..n {
+            let [a, b] = point(i, &mut m);
+            let (Some(v), Some(l)) = (y[i], lock[i]) else {
+                continue;
+            };
+            if b <= a - 3.0 && l <= 20.0 && next.is_none_or(|(_, w)| v < w) {
+                next = Some((i, v));
+            }
+        }
+        let (ni, nv) = next.unwrap();
+        assert!(nv >= wv);
+        let fields = vec![y, lock];
+        let (got, value) = grid_optimum(&lattice, &plan, &fields, &plan.objectives[0]).unwrap();
+        assert_eq!(lattice.index(&got), ni);
+        assert_eq!(value, nv);
+        // Nothing feasible: no optimum.
+        let none = vec![vec![None; n], vec![Some(25.0); n]];
+        assert!(grid_optimum(&lattice, &plan, &none, &plan.objectives[0]).is_none());
+    }
 
     #[test]
     fn pairs_in_order() {

@@ -6,15 +6,17 @@
 //! Internally every factor is coded to u ∈ [−1, 1] (x = mid + half·u), so the
 //! difference steps and tolerances mean the same for every factor.
 
-pub mod expr;
 pub mod interior;
-pub mod objective;
 pub mod pareto;
 pub mod pattern;
 pub mod simulator;
+pub mod strategy;
 pub mod surrogate;
 
 use interior::{Func, Settings};
+
+use crate::sweep::Coding;
+use crate::sweep::objective::Objective;
 
 /// a·x ≤ b in actual units.
 #[derive(Clone, Debug, PartialEq)]
@@ -23,11 +25,26 @@ pub struct Linear {
     pub b: f64,
 }
 
+impl Linear {
+    /// An objective's constraints that name only factors, as a·x ≤ b.
+    pub fn of(objective: &Objective) -> Vec<Linear> {
+        objective
+            .constraints
+            .iter()
+            .filter(|c| c.is_linear())
+            .map(|c| Linear {
+                a: c.factors.clone(),
+                b: c.bound,
+            })
+            .collect()
+    }
+}
+
 /// A problem: minimise `objective` over the box `bounds`, subject to
 /// `linear` and `nonlinear` (each g(x) ≤ 0).
 pub struct Problem<'a> {
     pub objective: Func<'a>,
-    pub bounds: Vec<(f64, f64)>,
+    pub bounds: Vec<Coding>,
     pub linear: Vec<Linear>,
     pub nonlinear: Vec<Func<'a>>,
 }
@@ -96,11 +113,8 @@ fn snap(local: &interior::Local, f: &dyn Fn(&[f64]) -> f64, cons: &[Func]) -> (V
 /// returning the best feasible local optimum (the first, on ties to 1e-12).
 pub fn minimize(problem: &Problem, starts: usize) -> Solution {
     let d = problem.bounds.len();
-    let (mid, half): (Vec<f64>, Vec<f64>) = problem
-        .bounds
-        .iter()
-        .map(|&(l, h)| (0.5 * (l + h), 0.5 * (h - l)))
-        .unzip();
+    let (mid, half): (Vec<f64>, Vec<f64>) =
+        problem.bounds.iter().map(|c| (c.mid(), c.half())).unzip();
     // A fixed factor (low = high) has half = 0: it stays at its value.
     let to_x = |u: &[f64]| -> Vec<f64> { (0..d).map(|i| mid[i] + half[i] * u[i]).collect() };
     let f = |u: &[f64]| (problem.objective)(&to_x(u));

@@ -5,9 +5,10 @@
 //! interior-point solver; the objective's own constraints apply throughout.
 
 use super::Solution;
-use super::expr::Inequality;
-use super::objective::{Goal, Objective, Scaled};
-use super::surrogate::{self, Surfaces};
+use super::surrogate::{self, NoSurface, Surfaces};
+use crate::sweep::Coding;
+use crate::sweep::expr::Inequality;
+use crate::sweep::objective::{Goal, Objective, Scaled};
 
 /// One point of the front.
 #[derive(Clone, Debug)]
@@ -34,16 +35,16 @@ fn single(response: usize, scale: f64, constraints: Vec<Inequality>) -> Objectiv
 pub fn front(
     r: [usize; 2],
     constraints: &[Inequality],
-    bounds: &[(f64, f64)],
+    bounds: &[Coding],
     surfaces: &Surfaces,
     points: usize,
-) -> Result<Vec<Point>, usize> {
+) -> Result<Vec<Point>, NoSurface> {
     let d = bounds.len();
     // Scale each response by its magnitude at the box centre so the solver's
     // tolerances mean the same for both.
-    let centre: Vec<f64> = bounds.iter().map(|(l, h)| 0.5 * (l + h)).collect();
-    let scale = |k: usize| -> Result<f64, usize> {
-        let s = surfaces.get(k).ok_or(k)?;
+    let centre: Vec<f64> = bounds.iter().map(Coding::mid).collect();
+    let scale = |k: usize| -> Result<f64, NoSurface> {
+        let s = surfaces.get(k).ok_or(NoSurface(k))?;
         Ok(s.predict(&centre).abs().max(1e-12))
     };
     let (s1, s2) = (scale(r[0])?, scale(r[1])?);

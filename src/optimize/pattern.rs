@@ -11,6 +11,7 @@
 //! interior-point path.
 
 use super::Linear;
+use crate::sweep::Coding;
 
 /// Costs of a batch of points (actual units); `None` where the run failed or
 /// broke a response constraint.
@@ -142,17 +143,14 @@ fn directions(d: usize) -> Vec<Vec<f64>> {
 /// result is never worse than it). `None` when no point evaluated is
 /// feasible.
 pub fn search(
-    bounds: &[(f64, f64)],
+    bounds: &[Coding],
     linear: &[Linear],
     eval: Batch,
     starts: &[Vec<f64>],
     s: Settings,
 ) -> Option<Found> {
     let d = bounds.len();
-    let (mid, half): (Vec<f64>, Vec<f64>) = bounds
-        .iter()
-        .map(|&(l, h)| (0.5 * (l + h), 0.5 * (h - l)))
-        .unzip();
+    let (mid, half): (Vec<f64>, Vec<f64>) = bounds.iter().map(|c| (c.mid(), c.half())).unzip();
     let mut search = Search {
         mid,
         half,
@@ -223,7 +221,7 @@ mod tests {
                 .map(|x| Some((x[0] - 0.3).abs() + 2.0 * (x[1] + 0.2).abs()))
                 .collect()
         };
-        let b = [(-1.0, 1.0), (-1.0, 1.0)];
+        let b = [Coding::new(-1.0, 1.0), Coding::new(-1.0, 1.0)];
         let found = search(&b, &[], &f, &[], Settings::default()).unwrap();
         assert!(found.converged);
         assert!((found.x[0] - 0.3).abs() < 2e-3 && (found.x[1] + 0.2).abs() < 2e-3);
@@ -241,9 +239,18 @@ mod tests {
         let f = |xs: &[Vec<f64>]| -> Vec<Option<f64>> {
             xs.iter().map(|x| (x[0] >= 0.5).then_some(x[0])).collect()
         };
-        let found = search(&[(-1.0, 1.0)], &[], &f, &[], Settings::default()).unwrap();
+        let found = search(&[Coding::new(-1.0, 1.0)], &[], &f, &[], Settings::default()).unwrap();
         assert!((found.x[0] - 0.5).abs() < 2e-3);
         let none = |xs: &[Vec<f64>]| vec![None; xs.len()];
-        assert!(search(&[(-1.0, 1.0)], &[], &none, &[], Settings::default()).is_none());
+        assert!(
+            search(
+                &[Coding::new(-1.0, 1.0)],
+                &[],
+                &none,
+                &[],
+                Settings::default()
+            )
+            .is_none()
+        );
     }
 }

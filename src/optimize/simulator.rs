@@ -3,12 +3,12 @@
 //! optimise on the simulator itself and to check every surface optimum.
 
 use super::FEASIBILITY;
-use super::objective::Objective;
 use super::pattern::{self, Found, Settings};
 use crate::backend::Backend;
 use crate::metrics::{Outcome, Status};
 use crate::model::Model;
 use crate::sweep::SweepPlan;
+use crate::sweep::objective::Objective;
 
 pub struct Simulator<'a> {
     pub plan: &'a SweepPlan,
@@ -39,8 +39,7 @@ impl Simulator<'_> {
         starts: &[Vec<f64>],
         settings: Settings,
     ) -> Option<Found> {
-        let bounds: Vec<(f64, f64)> = self.plan.factors.iter().map(|f| (f.low, f.high)).collect();
-        let linear = objective.linear();
+        let linear = super::Linear::of(objective);
         let eval = |xs: &[Vec<f64>]| -> Vec<Option<f64>> {
             self.outcomes(xs)
                 .iter()
@@ -48,7 +47,7 @@ impl Simulator<'_> {
                 .map(|(o, x)| o.as_ref().and_then(|o| cost(objective, x, o)))
                 .collect()
         };
-        pattern::search(&bounds, &linear, &eval, starts, settings)
+        pattern::search(&self.plan.bounds(), &linear, &eval, starts, settings)
     }
 }
 

@@ -3,11 +3,11 @@
 //! objective, its linear constraints and its response constraints go to the
 //! interior-point minimiser.
 
-use super::objective::Objective;
 use super::{Boxed, Problem, Solution, minimize};
 use crate::rsm::fit::{Fit, FitError};
-use crate::rsm::terms::Coding;
 use crate::rsm::{Analysis, ModelChoice, analyse, data::Data};
+use crate::sweep::Coding;
+use crate::sweep::objective::Objective;
 
 /// One response as a function of the factors.
 #[derive(Clone, Debug)]
@@ -95,25 +95,30 @@ pub fn starts(factors: usize) -> usize {
     1 + 4 * (1 << factors.min(6))
 }
 
+/// A response an objective needs that has no fitted surface (catalogue index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)", crate::metrics::response_names()[*.0])]
+pub struct NoSurface(pub usize);
+
 /// Minimises `objective` on `surfaces` over the box `bounds`; `Err` names the
 /// first response without a surface.
 pub fn optimize(
     objective: &Objective,
-    bounds: &[(f64, f64)],
+    bounds: &[Coding],
     surfaces: &Surfaces,
-) -> Result<Solution, usize> {
+) -> Result<Solution, NoSurface> {
     let used = objective.responses();
     if let Some(&missing) = used.iter().find(|&&r| surfaces.get(r).is_none()) {
-        return Err(missing);
+        return Err(NoSurface(missing));
     }
     let predict = |x: &[f64], k: usize| surfaces.get(k).expect("checked").predict(x);
     let f = |x: &[f64]| objective.cost(&|k| predict(x, k));
-    let linear = objective.linear();
+    let linear = super::Linear::of(objective);
     // Response constraints in their own units can be 10⁵ times the
     // objective; the merit function and the slacks then fight the scale.
     // Each is divided by its magnitude: the larger of |b| and its left side
     // at the box centre, so FEASIBILITY is relative to it.
-    let centre: Vec<f64> = bounds.iter().map(|(l, h)| 0.5 * (l + h)).collect();
+    let centre: Vec<f64> = bounds.iter().map(Coding::mid).collect();
     let g: Vec<Boxed> = objective
         .constraints
         .iter()

@@ -1,34 +1,8 @@
 //! Tables for `validate` (backend against the reference) and `bench` (throughput).
 
-use super::sig;
+use super::{aligned, sig};
 use crate::bench::Timing;
 use crate::validate::Validation;
-
-/// Aligns rows of cells: the first column left, the others right.
-fn aligned(rows: &[Vec<String>]) -> String {
-    let cols = rows[0].len();
-    let w: Vec<usize> = (0..cols)
-        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
-        .collect();
-    let mut out = String::new();
-    for r in rows {
-        let cells: Vec<String> = r
-            .iter()
-            .enumerate()
-            .map(|(c, x)| {
-                let pad = " ".repeat(w[c] - x.chars().count());
-                if c == 0 {
-                    format!("{x}{pad}")
-                } else {
-                    format!("{pad}{x}")
-                }
-            })
-            .collect();
-        out.push_str(cells.join("  ").trim_end());
-        out.push('\n');
-    }
-    out
-}
 
 /// Per response: largest absolute and relative difference, the worst
 /// difference as a fraction of its tolerance, and the verdict.

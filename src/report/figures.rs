@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use super::plot::{self, Event, Panel, PlotError};
-use crate::metrics::{EVENT_METRICS, Outcome, WINDOWS, grid_time, response_index};
+use crate::metrics::{EventMetric, Outcome, WINDOWS, grid_time, response_index};
 use crate::model::Params;
 use crate::model::rhs::{SIGNAL_NAMES, sig};
 
@@ -85,7 +85,7 @@ pub fn run_picture(
     ];
     let mut events = Vec::new();
     for w in WINDOWS {
-        for e in &EVENT_METRICS[..4] {
+        for e in EventMetric::TIMES.map(EventMetric::name) {
             let name = format!("{w}.{e}");
             let i = response_index(&name).expect("catalogue name");
             if let Some(t) = outcome.responses[i] {

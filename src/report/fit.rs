@@ -4,11 +4,14 @@
 
 use serde_json::{Map, Value, json};
 
+use crate::metrics::{catalogue, response_names};
+use crate::optimize::surrogate::Fitted;
 use crate::rsm::Analysis;
 use crate::rsm::anova::Source;
 use crate::rsm::data::Data;
+use crate::sweep::SweepPlan;
 
-use super::{fmt_float, sig};
+use super::{aligned, fmt_float, opt, sig};
 
 /// What a report names: the response, its unit, and how the model was chosen.
 pub struct Subject<'a> {
@@ -24,39 +27,6 @@ fn p_value(p: Option<f64>) -> String {
         Some(p) => format!("{p:.4}"),
         None => "—".into(),
     }
-}
-
-fn opt(x: Option<f64>, f: impl Fn(f64) -> String) -> String {
-    x.map(f).unwrap_or_else(|| "—".into())
-}
-
-/// Columns padded to their widest cell; the first left-aligned, the rest right.
-fn aligned(rows: &[Vec<String>]) -> String {
-    let cols = rows.iter().map(Vec::len).max().unwrap_or(0);
-    let width: Vec<usize> = (0..cols)
-        .map(|c| {
-            rows.iter()
-                .filter_map(|r| r.get(c))
-                .map(|s| s.chars().count())
-                .max()
-                .unwrap_or(0)
-        })
-        .collect();
-    let mut out = String::new();
-    for r in rows {
-        let mut line = String::new();
-        for (c, cell) in r.iter().enumerate() {
-            let pad = " ".repeat(width[c] - cell.chars().count());
-            if c == 0 {
-                line.push_str(&format!("{cell}{pad}"));
-            } else {
-                line.push_str(&format!("  {pad}{cell}"));
-            }
-        }
-        out.push_str(line.trim_end());
-        out.push('\n');
-    }
-    out
 }
 
 /// The columns of an ANOVA table.
@@ -339,6 +309,52 @@ pub fn surface_csv(a: &Analysis) -> String {
             cell(t.t),
             cell(t.p)
         ));
+    }
+    out
+}
+
+/// What the report of a sweep's fitted response names.
+fn subject<'a>(name: &'a str, f: &'a Fitted, model: String) -> Subject<'a> {
+    Subject {
+        response: name,
+        unit: Some(catalogue()[f.response].unit()),
+        model,
+        data: &f.data,
+    }
+}
+
+/// fits.json: one entry per response, the full analysis or why it failed.
+pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
+    let names = response_names();
+    let entries: Vec<Value> = fits
+        .iter()
+        .map(|f| {
+            let name = &names[f.response];
+            match &f.analysis {
+                Ok(a) => json(a, &subject(name, f, a.model_name(plan.fit.reduce))),
+                Err(e) => json!({ "response": name, "error": e.to_string() }),
+            }
+        })
+        .collect();
+    serde_json::to_string_pretty(&json!({ "sweep": plan.name, "fits": entries }))
+        .expect("plain JSON")
+        + "\n"
+}
+
+/// anova.md: every response's ANOVA report.
+pub fn anova_md(plan: &SweepPlan, fits: &[Fitted]) -> String {
+    let names = response_names();
+    let mut out = format!("# {}: response surfaces\n", plan.name);
+    for f in fits {
+        let name = &names[f.response];
+        out.push_str(&format!("\n## {name}\n\n"));
+        match &f.analysis {
+            Ok(a) => {
+                let s = subject(name, f, a.model_name(plan.fit.reduce));
+                out.push_str(&format!("```text\n{}```\n", table(a, &s)));
+            }
+            Err(e) => out.push_str(&format!("No surface: {e}.\n")),
+        }
     }
     out
 }

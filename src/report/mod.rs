@@ -1,24 +1,25 @@
 //! Output formats: aligned tables, JSON and CSV for responses and traces,
 //! PNG pictures.
-//! Files are written beside their destination and renamed into place when
-//! complete, so a failure never leaves half a file.
+//! Every file goes through `results::AtomicFile`: written beside its
+//! destination and renamed into place when complete, so a failure never
+//! leaves half a file.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::io::Write;
+use std::path::Path;
 
 pub mod check;
 pub mod figures;
 pub mod fit;
 pub mod optimum;
 pub mod plot;
-pub mod results;
 pub mod sensitivity;
 
 use serde_json::{Map, Value, json};
 
 use crate::metrics::{Outcome, catalogue};
 use crate::model::rhs::SIGNAL_NAMES;
+use crate::results::AtomicFile;
+pub use crate::results::fmt_float;
 
 pub use check::{bench_table, validation_table};
 
@@ -46,9 +47,39 @@ pub fn short(x: f64) -> String {
     }
 }
 
-/// A float in shortest round-trip form (Rust's `{:?}`), for CSV and tables.
-pub fn fmt_float(x: f64) -> String {
-    format!("{x:?}")
+/// `f(x)`, or "—" without a value.
+pub fn opt(x: Option<f64>, f: impl Fn(f64) -> String) -> String {
+    x.map(f).unwrap_or_else(|| "—".into())
+}
+
+/// Columns padded to their widest cell; the first left-aligned, the rest
+/// right, two spaces apart (rows may be ragged).
+pub fn aligned(rows: &[Vec<String>]) -> String {
+    let cols = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let width: Vec<usize> = (0..cols)
+        .map(|c| {
+            rows.iter()
+                .filter_map(|r| r.get(c))
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    for r in rows {
+        let mut line = String::new();
+        for (c, cell) in r.iter().enumerate() {
+            let pad = " ".repeat(width[c] - cell.chars().count());
+            if c == 0 {
+                line.push_str(&format!("{cell}{pad}"));
+            } else {
+                line.push_str(&format!("  {pad}{cell}"));
+            }
+        }
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    out
 }
 
 /// Every response of one run as an aligned table: name, value, unit; then the status.
@@ -83,54 +114,6 @@ pub fn responses_json(o: &Outcome) -> Value {
         responses.insert(r.name(), value.unwrap_or(Value::Null));
     }
     json!({ "status": o.status.name(), "responses": responses })
-}
-
-/// A file written under a temporary name and renamed into place by [`AtomicFile::commit`];
-/// dropped uncommitted, it removes itself.
-pub struct AtomicFile {
-    tmp: PathBuf,
-    dest: PathBuf,
-    writer: Option<BufWriter<File>>,
-}
-
-impl AtomicFile {
-    pub fn create(dest: &Path) -> std::io::Result<AtomicFile> {
-        let mut name = dest.file_name().unwrap_or_default().to_os_string();
-        name.push(format!(".partial-{}", std::process::id()));
-        let tmp = dest.with_file_name(name);
-        let writer = BufWriter::new(File::create(&tmp)?);
-        Ok(AtomicFile {
-            tmp,
-            dest: dest.to_path_buf(),
-            writer: Some(writer),
-        })
-    }
-
-    /// Writes a whole file atomically.
-    pub fn write(dest: &Path, bytes: &[u8]) -> std::io::Result<()> {
-        let mut f = AtomicFile::create(dest)?;
-        f.writer().write_all(bytes)?;
-        f.commit()
-    }
-
-    pub fn writer(&mut self) -> &mut BufWriter<File> {
-        self.writer.as_mut().expect("open until committed")
-    }
-
-    /// Flushes and renames into place.
-    pub fn commit(mut self) -> std::io::Result<()> {
-        let w = self.writer.take().expect("open until committed");
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&self.tmp, &self.dest)
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.writer.is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
 }
 
 /// A trace CSV: `t` and every signal of MODEL.md §9, one row per kept sample.

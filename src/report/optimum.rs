@@ -5,21 +5,22 @@
 
 use serde_json::{Map, Value, json};
 
-use super::{fit, fmt_float, sig};
+use super::{fmt_float, opt, sig};
 use crate::metrics::{catalogue, response_names};
 use crate::optimize::Solution;
-use crate::optimize::objective::{Goal, Objective};
 use crate::optimize::pareto::Point;
+use crate::optimize::strategy::{On, Search, Strategy};
 use crate::optimize::surrogate::Fitted;
-use crate::pipeline::{Search, Strategy};
 use crate::sweep::SweepPlan;
+use crate::sweep::objective::{Goal, Objective};
 use crate::sweep::run::Summary;
 
 /// Significant digits in the Markdown and text reports.
 const DIGITS: usize = 6;
 
-fn opt(x: Option<f64>) -> String {
-    x.map(|v| sig(v, DIGITS)).unwrap_or_else(|| "—".into())
+/// `DIGITS` significant digits.
+fn six(x: f64) -> String {
+    sig(x, DIGITS)
 }
 
 fn csv_opt(x: Option<f64>) -> String {
@@ -124,8 +125,8 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
     out.push_str(&format!("Optimum: {}\n", x.join(", ")));
     out.push_str(&format!(
         "Value: {} on the surfaces, {} simulated ({}{})\n\n",
-        opt(s.predicted_value),
-        opt(s.simulated_value),
+        opt(s.predicted_value, six),
+        opt(s.simulated_value, six),
         sim_status(s),
         if s.simulated_feasible == Some(false) {
             ", violates a response constraint"
@@ -145,9 +146,9 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         out.push_str(&format!(
             "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  {}\n",
             names[r],
-            opt(p),
-            opt(y),
-            opt(g),
+            opt(p, six),
+            opt(y, six),
+            opt(g, six),
             gp.map(|v| format!("{v:.2}")).unwrap_or_else(|| "—".into()),
             unit(r)
         ));
@@ -173,7 +174,7 @@ pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         .map(|(n, v)| (n, json!(v)))
         .collect();
     let value = match s.on {
-        Some(crate::pipeline::On::Simulator) => s.simulated_value,
+        Some(On::Simulator) => s.simulated_value,
         _ => s.predicted_value,
     };
     let search = match &s.search {
@@ -192,7 +193,7 @@ pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         "objective": o.name,
         "sense": o.sense(),
         "on": s.on.map(|o| o.name()),
-        "status": s.status(),
+        "status": s.status().name(),
         "x": x,
         "value": value,
         "predicted_value": s.predicted_value,
@@ -204,51 +205,6 @@ pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         "gap": by_name(responses.iter().map(|&r| (r, gap(s.predicted(r), s.simulated(r)).0))),
         "search": search,
     })
-}
-
-fn subject<'a>(name: &'a str, f: &'a Fitted, model: String) -> fit::Subject<'a> {
-    fit::Subject {
-        response: name,
-        unit: Some(unit(f.response)),
-        model,
-        data: &f.data,
-    }
-}
-
-/// fits.json: one entry per response, the full analysis or why it failed.
-pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
-    let names = response_names();
-    let entries: Vec<Value> = fits
-        .iter()
-        .map(|f| {
-            let name = &names[f.response];
-            match &f.analysis {
-                Ok(a) => fit::json(a, &subject(name, f, a.model_name(plan.fit.reduce))),
-                Err(e) => json!({ "response": name, "error": e.to_string() }),
-            }
-        })
-        .collect();
-    serde_json::to_string_pretty(&json!({ "sweep": plan.name, "fits": entries }))
-        .expect("plain JSON")
-        + "\n"
-}
-
-/// anova.md: every response's ANOVA report.
-pub fn anova_md(plan: &SweepPlan, fits: &[Fitted]) -> String {
-    let names = response_names();
-    let mut out = format!("# {}: response surfaces\n", plan.name);
-    for f in fits {
-        let name = &names[f.response];
-        out.push_str(&format!("\n## {name}\n\n"));
-        match &f.analysis {
-            Ok(a) => {
-                let s = subject(name, f, a.model_name(plan.fit.reduce));
-                out.push_str(&format!("```text\n{}```\n", fit::table(a, &s)));
-            }
-            Err(e) => out.push_str(&format!("No surface: {e}.\n")),
-        }
-    }
-    out
 }
 
 /// optimum.csv: per strategy two rows, `surface` (the predictions) and
@@ -269,7 +225,7 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
         for (source, status, value, get) in [
             (
                 "surface",
-                s.status(),
+                s.status().name(),
                 s.predicted_value,
                 &(|r| s.predicted(r)) as &dyn Fn(usize) -> Option<f64>,
             ),
@@ -313,7 +269,7 @@ fn comparison(
     let base = strategies.iter().find(|s| s.name == "baseline");
     for s in strategies {
         let mut cells = vec![s.name.clone()];
-        cells.extend(plan.responses.iter().map(|&r| opt(get(s, r))));
+        cells.extend(plan.responses.iter().map(|&r| opt(get(s, r), six)));
         out.push_str(&row(&cells));
         if let (Some(b), false) = (base, s.name == "baseline") {
             let mut cells = vec![format!("{} vs baseline", s.name)];
@@ -353,10 +309,7 @@ pub fn markdown(
         meta["adapter"].as_str().unwrap_or("?"),
         meta["precision"].as_str().unwrap_or("?"),
         meta["dt"],
-        match plan.fit.model {
-            crate::rsm::ModelChoice::Auto => "auto".to_string(),
-            crate::rsm::ModelChoice::Order(o) => o.name().to_string(),
-        },
+        plan.fit.model.name(),
         plan.fit
             .reduce
             .map(|a| format!(", reduced by backward elimination at α = {a}"))
@@ -391,8 +344,8 @@ pub fn markdown(
         let mut cells = vec![s.name.clone(), s.status().to_string()];
         cells.extend(s.x.iter().map(|v| sig(*v, DIGITS)));
         cells.extend([
-            opt(s.predicted_value),
-            opt(s.simulated_value),
+            opt(s.predicted_value, six),
+            opt(s.simulated_value, six),
             search_line(s),
         ]);
         out.push_str(&row(&cells));
@@ -419,10 +372,10 @@ pub fn markdown(
                 }
             };
             let sim = match s.feasible(o) {
-                Some(false) => format!("{} (violates a constraint)", opt(y)),
-                _ => opt(y),
+                Some(false) => format!("{} (violates a constraint)", opt(y, six)),
+                _ => opt(y, six),
             };
-            cells.extend([mark(opt(p)), mark(sim)]);
+            cells.extend([mark(opt(p, six)), mark(sim)]);
         }
         out.push_str(&row(&cells));
     }
@@ -447,9 +400,9 @@ pub fn markdown(
             out.push_str(&row(&[
                 s.name.clone(),
                 names[r].clone(),
-                opt(p),
-                opt(y),
-                opt(g),
+                opt(p, six),
+                opt(y, six),
+                opt(g, six),
                 gp.map(|v| format!("{v:+.2} %"))
                     .unwrap_or_else(|| "—".into()),
             ]));

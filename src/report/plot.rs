@@ -15,7 +15,7 @@ use plotters::style::colors::colormaps::ViridisRGB;
 use plotters::style::register_font;
 use thiserror::Error;
 
-use super::AtomicFile;
+use crate::results::AtomicFile;
 
 /// Picture size of the maps, pixels.
 pub const MAP_SIZE: (u32, u32) = (900, 700);

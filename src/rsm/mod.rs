@@ -11,15 +11,9 @@ use anova::{Anova, PureError};
 use data::Data;
 use fit::{Fit, FitError};
 use select::Sequential;
-use terms::{Order, Term};
+use terms::Term;
 
-/// Which model to fit.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ModelChoice {
-    Order(Order),
-    /// The order the sequential sums of squares pick.
-    Auto,
-}
+pub use crate::sweep::fit_choice::{ModelChoice, Order};
 
 /// A fitted, analysed surface and how its model was chosen.
 #[derive(Clone, Debug)]

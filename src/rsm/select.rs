@@ -5,7 +5,8 @@
 use super::anova::{Anova, PureError, Source, f_sf};
 use super::data::Data;
 use super::fit::{Fit, FitError};
-use super::terms::{Order, Term};
+use super::terms::Term;
+use crate::sweep::Order;
 
 /// The significance level `auto` uses for the sequential F tests.
 pub const AUTO_ALPHA: f64 = 0.05;

@@ -5,6 +5,8 @@
 
 use std::collections::BTreeMap;
 
+use crate::sweep::{Coding, Order};
+
 /// A monomial ∏ xᵢ^pᵢ: one exponent per factor (the intercept has all zero).
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Term {
@@ -63,29 +65,7 @@ impl Term {
     }
 }
 
-/// The polynomial orders `fit --model` offers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Order {
-    Mean,
-    Linear,
-    TwoFi,
-    Quadratic,
-    Cubic,
-}
-
 impl Order {
-    pub const FITTED: [Order; 4] = [Order::Linear, Order::TwoFi, Order::Quadratic, Order::Cubic];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Order::Mean => "mean",
-            Order::Linear => "linear",
-            Order::TwoFi => "2fi",
-            Order::Quadratic => "quadratic",
-            Order::Cubic => "cubic",
-        }
-    }
-
     /// The full term set of this order for `d` factors, in Design-Expert's
     /// order: intercept, main effects, interactions, squares, then the cubic
     /// terms (`A*B*C`, `A^2*B`, …, `A^3`).
@@ -122,27 +102,6 @@ fn monomials(powers: &mut Vec<u8>, i: usize, left: u32, out: &mut Vec<Term>) {
         monomials(powers, i + 1, left - p, out);
     }
     powers[i] = 0;
-}
-
-/// Coding of one factor: coded = 2·(x − mid)/(high − low) (DESIGN.md).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Coding {
-    pub low: f64,
-    pub high: f64,
-}
-
-impl Coding {
-    pub fn mid(&self) -> f64 {
-        0.5 * (self.low + self.high)
-    }
-
-    pub fn half(&self) -> f64 {
-        0.5 * (self.high - self.low)
-    }
-
-    pub fn code(&self, x: f64) -> f64 {
-        (x - self.mid()) / self.half()
-    }
 }
 
 /// Coefficients in actual units from coefficients in coded units. Each coded

@@ -18,39 +18,13 @@
 //! - total, Jansen's (1999), which they recommend too:
 //!   S_Ti = (1/2N) Σ_j (f_A(j) − f_ABi(j))² / V.
 //!
+//! The scheme itself is the sweep design `saltelli` (`sweep::design::saltelli`).
 //! [`study`] runs the scheme of a sweep's factors on a backend (and on its
 //! fitted surfaces) for the `sensitivity` command.
 
 pub mod study;
 
 use rand::{Rng, SeedableRng};
-
-/// The N·(d + 2) points of the scheme in the unit cube [0, 1)^d, in the order
-/// A (N rows), B (N rows), A_B^(1), …, A_B^(d) (N rows each).
-pub fn design(d: usize, n: usize, seed: u32) -> Vec<Vec<f64>> {
-    assert!(
-        2 * d <= sobol_burley::NUM_DIMENSIONS as usize,
-        "too many factors for the Sobol' sequence"
-    );
-    let point = |j: usize, offset: usize| -> Vec<f64> {
-        (0..d)
-            .map(|k| f64::from(sobol_burley::sample(j as u32, (offset + k) as u32, seed)))
-            .collect()
-    };
-    let a: Vec<Vec<f64>> = (0..n).map(|j| point(j, 0)).collect();
-    let b: Vec<Vec<f64>> = (0..n).map(|j| point(j, d)).collect();
-    let mut out = Vec::with_capacity(n * (d + 2));
-    out.extend(a.iter().cloned());
-    out.extend(b.iter().cloned());
-    for i in 0..d {
-        out.extend(a.iter().zip(&b).map(|(ra, rb)| {
-            let mut r = ra.clone();
-            r[i] = rb[i];
-            r
-        }));
-    }
-    out
-}
 
 /// One factor's indices with their 95 % bootstrap intervals.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -155,6 +129,14 @@ pub fn complete(y: &[Option<f64>], d: usize, n: usize) -> (Vec<f64>, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The scheme in the unit cube [0, 1)^d.
+    fn design(d: usize, n: usize, seed: u32) -> Vec<Vec<f64>> {
+        crate::sweep::design::saltelli(d, n, seed)
+            .into_iter()
+            .map(|p| p.into_iter().map(|c| 0.5 * (c + 1.0)).collect())
+            .collect()
+    }
     use std::f64::consts::PI;
 
     /// The Ishigami function, a = 7, b = 0.1, on [−π, π]³, with a fourth
@@ -273,6 +255,6 @@ mod tests {
                 }
             }
         }
-        assert!(x.iter().flatten().all(|u| (0.0..1.0).contains(u)));
+        assert!(x.iter().flatten().all(|c| (-1.0..1.0).contains(c)));
     }
 }

@@ -4,11 +4,25 @@
 //! surfaces at the same points, which shows how far a surrogate fitted to a
 //! small design (the seed's 17 runs) reproduces the simulator's sensitivities.
 
+use thiserror::Error;
+
 use super::{Indices, complete, indices};
 use crate::optimize::surrogate::Surfaces;
-use crate::rsm::data::Table;
+use crate::results::Table;
 use crate::sweep::SweepPlan;
+use crate::sweep::plan::{DesignError, PlanError};
 use crate::sweep::spec::DesignSpec;
+
+/// Results that are not the scheme's runs.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum StudyError {
+    #[error("not a Saltelli design")]
+    NotSaltelli,
+    #[error("{rows} rows for the scheme's {runs} runs")]
+    Rows { rows: usize, runs: usize },
+    #[error("row {} is not run {row} of the scheme", .row + 1)]
+    Point { row: usize },
+}
 
 /// Bootstrap resamples behind every interval.
 pub const RESAMPLES: usize = 1000;
@@ -17,8 +31,9 @@ const BOOTSTRAP_SEED: u64 = 0x50b0_1e55;
 
 /// The sweep of `base`'s factors over Saltelli's scheme with `samples` base
 /// samples: `samples`·(d + 2) runs.
-pub fn plan(base: &SweepPlan, samples: usize, seed: u32) -> Result<SweepPlan, String> {
-    let samples = i64::try_from(samples).map_err(|_| format!("{samples} samples are too many"))?;
+pub fn plan(base: &SweepPlan, samples: usize, seed: u32) -> Result<SweepPlan, PlanError> {
+    let samples = i64::try_from(samples)
+        .map_err(|_| PlanError::Design(DesignError::TooManyRuns(samples.to_string())))?;
     base.with_design(
         &format!("{}-saltelli", base.name),
         DesignSpec::Saltelli {
@@ -54,20 +69,19 @@ pub fn analyse(
     saltelli: &SweepPlan,
     table: &Table,
     surfaces: &Surfaces,
-) -> Result<Vec<ResponseIndices>, String> {
+) -> Result<Vec<ResponseIndices>, StudyError> {
     let DesignSpec::Saltelli { samples, .. } = saltelli.design else {
-        return Err("not a Saltelli design".into());
+        return Err(StudyError::NotSaltelli);
     };
     let (d, n) = (saltelli.factors.len(), samples as usize);
     if table.rows() != saltelli.runs() {
-        return Err(format!(
-            "{} rows for the scheme's {} runs",
-            table.rows(),
-            saltelli.runs()
-        ));
+        return Err(StudyError::Rows {
+            rows: table.rows(),
+            runs: saltelli.runs(),
+        });
     }
-    if let Some(r) = (0..table.rows()).find(|&r| table.row(r) != saltelli.points[r].as_slice()) {
-        return Err(format!("row {} is not run {r} of the scheme", r + 1));
+    if let Some(row) = (0..table.rows()).find(|&r| table.row(r) != saltelli.points[r].as_slice()) {
+        return Err(StudyError::Point { row });
     }
     Ok(saltelli
         .responses

@@ -112,15 +112,35 @@ pub fn sobol(k: usize, n: usize, seed: u32) -> Vec<Vec<f64>> {
 /// The most factors `sobol` supports.
 pub const SOBOL_MAX_DIMS: usize = sobol_burley::NUM_DIMENSIONS as usize;
 
-/// Coded c ∈ [−1, 1] to actual units; the ends and the centre map exactly.
-pub fn decode(c: f64, low: f64, high: f64) -> f64 {
-    if c == -1.0 {
-        low
-    } else if c == 1.0 {
-        high
-    } else {
-        0.5 * (low + high) + c * 0.5 * (high - low)
+/// Saltelli's scheme (`sensitivity`): the N·(d + 2) points in coded units, in
+/// the order A (N rows), B (N rows), A_B^(1), …, A_B^(d) (N rows each). A and
+/// B are the first and last d dimensions of one Owen-scrambled Sobol'
+/// sequence over [0, 1)^d, mapped to [−1, 1).
+pub fn saltelli(d: usize, n: usize, seed: u32) -> Vec<Vec<f64>> {
+    assert!(
+        2 * d <= sobol_burley::NUM_DIMENSIONS as usize,
+        "too many factors for the Sobol' sequence"
+    );
+    let point = |j: usize, offset: usize| -> Vec<f64> {
+        (0..d)
+            .map(|k| {
+                2.0 * f64::from(sobol_burley::sample(j as u32, (offset + k) as u32, seed)) - 1.0
+            })
+            .collect()
+    };
+    let a: Vec<Vec<f64>> = (0..n).map(|j| point(j, 0)).collect();
+    let b: Vec<Vec<f64>> = (0..n).map(|j| point(j, d)).collect();
+    let mut out = Vec::with_capacity(n * (d + 2));
+    out.extend(a.iter().cloned());
+    out.extend(b.iter().cloned());
+    for i in 0..d {
+        out.extend(a.iter().zip(&b).map(|(ra, rb)| {
+            let mut r = ra.clone();
+            r[i] = rb[i];
+            r
+        }));
     }
+    out
 }
 
 #[cfg(test)]
@@ -226,6 +246,7 @@ mod tests {
 
     #[test]
     fn decode_maps_ends_exactly() {
+        let decode = |c, low, high| crate::sweep::Coding { low, high }.decode(c);
         assert_eq!(decode(-1.0, 0.1, 0.7), 0.1);
         assert_eq!(decode(1.0, 0.1, 0.7), 0.7);
         assert_eq!(decode(0.0, 15.0, 18.0), 16.5);

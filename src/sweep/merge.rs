@@ -7,8 +7,7 @@ use std::path::Path;
 
 use thiserror::Error;
 
-use super::run::sidecar;
-use crate::report::{AtomicFile, results};
+use crate::results::{AtomicFile, csv as results, sidecar};
 
 #[derive(Debug, Error)]
 pub enum MergeError {

@@ -2,9 +2,14 @@
 //! plan through a backend with shards and resume, and merging shards.
 
 pub mod design;
+pub mod expr;
+pub mod fit_choice;
 pub mod merge;
+pub mod objective;
 pub mod plan;
 pub mod run;
+pub mod shipped;
 pub mod spec;
 
-pub use plan::{Factor, SpecError, SweepPlan};
+pub use fit_choice::{FitSettings, ModelChoice, Order};
+pub use plan::{Coding, Factor, SpecError, SweepPlan};

@@ -8,19 +8,155 @@ use sha2::{Digest, Sha256};
 use thiserror::Error;
 
 use super::design;
+use super::fit_choice::{FitSettings, ModelChoice};
+use super::objective::{Objective, ResolveError};
 use super::spec::FitSpec;
 use super::spec::{Alpha, DesignSpec, FactorSpec, Levels, SweepSpec};
 use crate::metrics::{response_index, response_names};
 use crate::model::{Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
-use crate::optimize::objective::Objective;
-use crate::rsm::{ModelChoice, terms::Order};
 
-/// A bad sweep file: the message names the file and the entry.
+/// A bad sweep file: names the file, and the entry in it.
 #[derive(Debug, Error, Clone, PartialEq)]
-#[error("{file}: {message}")]
+#[error("{file}: {error}")]
 pub struct SpecError {
     pub file: String,
-    pub message: String,
+    pub error: PlanError,
+}
+
+/// What is wrong in a sweep file.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum PlanError {
+    #[error("{0}")]
+    Read(String),
+    #[error("not UTF-8 text")]
+    NotText,
+    /// The TOML does not parse, or does not fit the file's shape.
+    #[error("{0}")]
+    Syntax(String),
+    #[error("[model]: {0}")]
+    Model(ParamError),
+    #[error("no [[factor]]: a sweep needs at least one")]
+    NoFactors,
+    #[error("factor {} (`{name}`): {problem}", .index + 1)]
+    Factor {
+        index: usize,
+        name: String,
+        problem: FactorError,
+    },
+    #[error("responses: {0}")]
+    Response(ParamError),
+    #[error("responses: `{0}` is listed twice")]
+    ResponseTwice(String),
+    #[error("[design]{0}")]
+    Design(DesignError),
+    #[error("[design]: the design has no runs")]
+    NoRuns,
+    #[error("[[objective]] `{0}` is defined twice")]
+    ObjectiveTwice(String),
+    #[error(transparent)]
+    Objective(#[from] ResolveError),
+    #[error("[baseline]: {0}")]
+    Baseline(BaselineError),
+    #[error("[fit]: `model` = `{0}`: expected linear, 2fi, quadratic, cubic or auto")]
+    FitModel(String),
+    #[error("[fit]: `reduce` = {0} must lie in (0, 1)")]
+    FitReduce(f64),
+    /// A design point whose parameter set breaks MODEL.md §1.
+    #[error("run {run} ({point}): {error}")]
+    Run {
+        run: usize,
+        point: String,
+        error: ParamError,
+    },
+}
+
+/// A bad `[[factor]]`.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum FactorError {
+    #[error("a factor name is letters, digits, `_` and `.`, and not `run` or `status`")]
+    Name,
+    #[error("the name is a response's")]
+    ResponseName,
+    #[error("another factor has this name")]
+    NameTwice,
+    #[error("another factor sets `{0}`")]
+    KeyTwice(String),
+    #[error("unknown key `{key}`{}", hint(.suggestion))]
+    UnknownKey {
+        key: String,
+        suggestion: Option<String>,
+    },
+    #[error("`{0}` cannot vary within a sweep (runs integrate in lockstep); set it in [model]")]
+    Fixed(String),
+    #[error("low = {low} must be below high = {high}")]
+    Range { low: f64, high: f64 },
+}
+
+/// A bad `[design]`.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum DesignError {
+    #[error(" points[{row}]: {got} values for {factors} factors")]
+    PointLength {
+        row: usize,
+        got: usize,
+        factors: usize,
+    },
+    #[error(" points[{row}]: {name} = {value} lies outside [{low}, {high}]")]
+    PointOutside {
+        row: usize,
+        name: String,
+        value: f64,
+        low: f64,
+        high: f64,
+    },
+    #[error(" levels: {got} counts for {factors} factors")]
+    LevelCounts { got: usize, factors: usize },
+    #[error(" levels: {levels} for `{name}`; a grid needs at least 2 (ends included)")]
+    TooFewLevels { name: String, levels: i64 },
+    #[error(" levels: the grid has more than 2^32 runs")]
+    GridTooLarge,
+    #[error(" bbd: Box–Behnken takes 3 to 7 factors, not {0}")]
+    BbdFactors(usize),
+    #[error(" alpha: `{0}`; expected \"face\", \"rotatable\" or a number")]
+    AlphaName(String),
+    #[error(" alpha: {0} must be > 0")]
+    AlphaValue(f64),
+    #[error(" ccd: {0} factors make 2^{0} factorial runs")]
+    CcdTooLarge(usize),
+    #[error(" {kind}: at most {max} factors")]
+    TooManyFactors { kind: &'static str, max: usize },
+    #[error(" seed: {0} must be below 2^32")]
+    Seed(u64),
+    #[error(": {what} = {value} must be ≥ 0")]
+    Negative { what: &'static str, value: i64 },
+    #[error(" samples: {0} runs exceed 2^32")]
+    TooManyRuns(String),
+}
+
+/// A bad `[baseline]`.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum BaselineError {
+    #[error("`{key}` is not a factor{}", match .suggestion {
+        Some(s) => format!(" (did you mean `{s}`?)"),
+        None => format!(" (factors: {})", .factors.join(", ")),
+    })]
+    NotAFactor {
+        key: String,
+        suggestion: Option<String>,
+        factors: Vec<String>,
+    },
+    #[error("`{name}` = {value} is not a number")]
+    NotANumber { name: String, value: String },
+    #[error("no value for factor `{0}`")]
+    Missing(String),
+    #[error(transparent)]
+    Params(ParamError),
+}
+
+fn hint(s: &Option<String>) -> String {
+    s.as_ref()
+        .map(|k| format!(" (did you mean `{k}`?)"))
+        .unwrap_or_default()
 }
 
 /// One validated factor.
@@ -30,6 +166,52 @@ pub struct Factor {
     pub key: String,
     pub low: f64,
     pub high: f64,
+}
+
+/// Coding of one factor: coded = 2·(x − mid)/(high − low) (DESIGN.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coding {
+    pub low: f64,
+    pub high: f64,
+}
+
+impl Coding {
+    pub const fn new(low: f64, high: f64) -> Coding {
+        Coding { low, high }
+    }
+
+    pub fn mid(&self) -> f64 {
+        0.5 * (self.low + self.high)
+    }
+
+    pub fn half(&self) -> f64 {
+        0.5 * (self.high - self.low)
+    }
+
+    pub fn code(&self, x: f64) -> f64 {
+        (x - self.mid()) / self.half()
+    }
+
+    /// Coded c ∈ [−1, 1] to actual units; the ends and the centre map exactly.
+    pub fn decode(&self, c: f64) -> f64 {
+        if c == -1.0 {
+            self.low
+        } else if c == 1.0 {
+            self.high
+        } else {
+            self.mid() + c * self.half()
+        }
+    }
+}
+
+impl Factor {
+    /// The factor's coding to [−1, 1].
+    pub fn coding(&self) -> Coding {
+        Coding {
+            low: self.low,
+            high: self.high,
+        }
+    }
 }
 
 /// A validated sweep: what runs, in which order, recording which responses.
@@ -55,49 +237,38 @@ pub struct SweepPlan {
     pub spec: SweepSpec,
 }
 
-/// How every response surface of the sweep is fitted (`[fit]`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FitSettings {
-    pub model: ModelChoice,
-    /// Backward elimination at this level.
-    pub reduce: Option<f64>,
-}
-
 impl SweepPlan {
     /// Reads and validates a sweep file.
     pub fn load(path: &Path) -> Result<SweepPlan, SpecError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| SpecError {
+        let fail = |error| SpecError {
             file: file.clone(),
-            message: e.to_string(),
-        })?;
-        let text = String::from_utf8(bytes).map_err(|_| SpecError {
-            file: file.clone(),
-            message: "not UTF-8 text".into(),
-        })?;
+            error,
+        };
+        let bytes = std::fs::read(path).map_err(|e| fail(PlanError::Read(e.to_string())))?;
+        let text = String::from_utf8(bytes).map_err(|_| fail(PlanError::NotText))?;
         SweepPlan::parse(&text, &file)
     }
 
     /// Parses and validates a sweep file's text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<SweepPlan, SpecError> {
-        let spec: SweepSpec = toml::from_str(text).map_err(|e| SpecError {
+        let fail = |error| SpecError {
             file: file.to_string(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+            error,
+        };
+        let spec: SweepSpec = toml::from_str(text)
+            .map_err(|e| fail(PlanError::Syntax(e.to_string().trim_end().to_string())))?;
         let hash = format!("{:x}", Sha256::digest(text.as_bytes()));
-        SweepPlan::new(spec, hash).map_err(|message| SpecError {
-            file: file.to_string(),
-            message,
-        })
+        SweepPlan::new(spec, hash).map_err(fail)
     }
 
     /// The same sweep over another design, named `name`; its hash is the
     /// file's hash with the design folded in, so resuming one never picks up
     /// the other's rows.
-    pub fn with_design(&self, name: &str, design: DesignSpec) -> Result<SweepPlan, String> {
+    pub fn with_design(&self, name: &str, design: DesignSpec) -> Result<SweepPlan, PlanError> {
         let hash = format!(
             "{:x}",
-            Sha256::digest(format!("{} {name} {design:?}", self.hash).as_bytes())
+            Sha256::digest(format!("{} {name} {}", self.hash, design.canonical()).as_bytes())
         );
         let mut spec = self.spec.clone();
         spec.name = name.to_string();
@@ -106,11 +277,10 @@ impl SweepPlan {
     }
 
     /// Validates a parsed spec; errors name the entry.
-    pub fn new(spec: SweepSpec, hash: String) -> Result<SweepPlan, String> {
+    pub fn new(spec: SweepSpec, hash: String) -> Result<SweepPlan, PlanError> {
         let mut base = Params::default();
-        base.apply_table(&spec.model)
-            .map_err(|e| format!("[model]: {e}"))?;
-        base.validate().map_err(|e| format!("[model]: {e}"))?;
+        base.apply_table(&spec.model).map_err(PlanError::Model)?;
+        base.validate().map_err(PlanError::Model)?;
         let factors = spec
             .factor
             .iter()
@@ -122,9 +292,9 @@ impl SweepPlan {
             Some(names) => {
                 let mut out = Vec::new();
                 for n in names {
-                    let i = response_index(n).map_err(|e| format!("responses: {e}"))?;
+                    let i = response_index(n).map_err(PlanError::Response)?;
                     if out.contains(&i) {
-                        return Err(format!("responses: `{n}` is listed twice"));
+                        return Err(PlanError::ResponseTwice(n.clone()));
                     }
                     out.push(i);
                 }
@@ -133,13 +303,13 @@ impl SweepPlan {
         };
         let points = points(&spec.design, &factors)?;
         if points.is_empty() {
-            return Err("[design]: the design has no runs".into());
+            return Err(PlanError::NoRuns);
         }
         let names: Vec<String> = factors.iter().map(|f| f.name.clone()).collect();
         let mut objectives: Vec<Objective> = Vec::new();
         for o in &spec.objective {
             if objectives.iter().any(|p| p.name == o.name) {
-                return Err(format!("[[objective]] `{}` is defined twice", o.name));
+                return Err(PlanError::ObjectiveTwice(o.name.clone()));
             }
             objectives.push(Objective::resolve(o, &names, &responses)?);
         }
@@ -164,18 +334,27 @@ impl SweepPlan {
         if let Some(b) = &plan.baseline {
             plan.params_at(b)
                 .and_then(|p| p.validate().map(|_| ()))
-                .map_err(|e| format!("[baseline]: {e}"))?;
+                .map_err(|e| PlanError::Baseline(BaselineError::Params(e)))?;
         }
         for run in 0..plan.points.len() {
             plan.params(run)
                 .and_then(|p| p.validate().map(|_| ()))
-                .map_err(|e| format!("run {run} ({}): {e}", plan.describe(run)))?;
+                .map_err(|error| PlanError::Run {
+                    run,
+                    point: plan.describe(run),
+                    error,
+                })?;
         }
         Ok(plan)
     }
 
     pub fn runs(&self) -> usize {
         self.points.len()
+    }
+
+    /// Every factor's coding (its bounds), in order.
+    pub fn bounds(&self) -> Vec<Coding> {
+        self.factors.iter().map(Factor::coding).collect()
     }
 
     /// The factors' names, in order (the results CSV's factor columns).
@@ -210,52 +389,65 @@ impl SweepPlan {
 
     /// `tha = 15, thb = 12.5` for messages.
     pub fn describe(&self, run: usize) -> String {
+        self.assignments(&self.points[run], |_| true, |x| x.to_string())
+            .join(", ")
+    }
+
+    /// `name = value` for each factor `k` of the point `x` that `keep(k)`
+    /// admits, values written by `fmt`: the one formatter of points in
+    /// messages, titles and labels.
+    pub fn assignments(
+        &self,
+        x: &[f64],
+        keep: impl Fn(usize) -> bool,
+        fmt: impl Fn(f64) -> String,
+    ) -> Vec<String> {
         self.factors
             .iter()
-            .zip(&self.points[run])
-            .map(|(f, x)| format!("{} = {x}", f.name))
-            .collect::<Vec<_>>()
-            .join(", ")
+            .zip(x)
+            .enumerate()
+            .filter(|(k, _)| keep(*k))
+            .map(|(_, (f, &v))| format!("{} = {}", f.name, fmt(v)))
+            .collect()
     }
 }
 
-fn factor(i: usize, f: &FactorSpec, all: &[FactorSpec]) -> Result<Factor, String> {
-    let at = format!("factor {} (`{}`)", i + 1, f.name);
+fn factor(index: usize, f: &FactorSpec, all: &[FactorSpec]) -> Result<Factor, PlanError> {
+    let fail = |problem| PlanError::Factor {
+        index,
+        name: f.name.clone(),
+        problem,
+    };
     let valid_name = !f.name.is_empty()
         && f.name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.');
     if !valid_name || f.name == "run" || f.name == "status" {
-        return Err(format!(
-            "{at}: a factor name is letters, digits, `_` and `.`, and not `run` or `status`"
-        ));
+        return Err(fail(FactorError::Name));
     }
     if response_names().contains(&f.name) {
-        return Err(format!("{at}: the name is a response's"));
+        return Err(fail(FactorError::ResponseName));
     }
-    if all[..i].iter().any(|g| g.name == f.name) {
-        return Err(format!("{at}: another factor has this name"));
+    if all[..index].iter().any(|g| g.name == f.name) {
+        return Err(fail(FactorError::NameTwice));
     }
-    if all[..i].iter().any(|g| g.key == f.key) {
-        return Err(format!("{at}: another factor sets `{}`", f.key));
+    if all[..index].iter().any(|g| g.key == f.key) {
+        return Err(fail(FactorError::KeyTwice(f.key.clone())));
     }
     if !SCALAR_KEYS.iter().any(|(k, _, _)| *k == f.key) {
-        let hint = nearest_key(&f.key)
-            .map(|k| format!(" (did you mean `{k}`?)"))
-            .unwrap_or_default();
-        return Err(format!("{at}: unknown key `{}`{hint}", f.key));
+        return Err(fail(FactorError::UnknownKey {
+            key: f.key.clone(),
+            suggestion: nearest_key(&f.key),
+        }));
     }
     if f.key == "sim.dt" || f.key == "sim.t_end" {
-        return Err(format!(
-            "{at}: `{}` cannot vary within a sweep (runs integrate in lockstep); set it in [model]",
-            f.key
-        ));
+        return Err(fail(FactorError::Fixed(f.key.clone())));
     }
     if !(f.low.is_finite() && f.high.is_finite()) || f.low >= f.high {
-        return Err(format!(
-            "{at}: low = {} must be below high = {}",
-            f.low, f.high
-        ));
+        return Err(fail(FactorError::Range {
+            low: f.low,
+            high: f.high,
+        }));
     }
     Ok(Factor {
         name: f.name.clone(),
@@ -265,68 +457,96 @@ fn factor(i: usize, f: &FactorSpec, all: &[FactorSpec]) -> Result<Factor, String
     })
 }
 
-fn count(what: &str, n: i64) -> Result<usize, String> {
-    usize::try_from(n).map_err(|_| format!("[design]: {what} = {n} must be ≥ 0"))
+fn count(what: &'static str, value: i64) -> Result<usize, DesignError> {
+    usize::try_from(value).map_err(|_| DesignError::Negative { what, value })
+}
+
+fn seed32(seed: u64) -> Result<u32, DesignError> {
+    u32::try_from(seed).map_err(|_| DesignError::Seed(seed))
 }
 
 /// The design's points in actual units.
-fn points(d: &DesignSpec, factors: &[Factor]) -> Result<Vec<Vec<f64>>, String> {
+fn points(d: &DesignSpec, factors: &[Factor]) -> Result<Vec<Vec<f64>>, PlanError> {
     let k = factors.len();
     if k == 0 {
-        return Err("no [[factor]]: a sweep needs at least one".into());
+        return Err(PlanError::NoFactors);
     }
-    let coded = match d {
+    let coded = coded_points(d, factors).map_err(PlanError::Design)?;
+    let Some(coded) = coded else {
+        let DesignSpec::Table { points } = d else {
+            unreachable!("only a table is in actual units")
+        };
+        return Ok(points.clone());
+    };
+    Ok(coded
+        .into_iter()
+        .map(|p| {
+            p.iter()
+                .zip(factors)
+                .map(|(&c, f)| f.coding().decode(c))
+                .collect()
+        })
+        .collect())
+}
+
+/// The design's points in coded units, or None for a table (actual units,
+/// checked against the bounds).
+fn coded_points(d: &DesignSpec, factors: &[Factor]) -> Result<Option<Vec<Vec<f64>>>, DesignError> {
+    let k = factors.len();
+    Ok(Some(match d {
         DesignSpec::Table { points } => {
-            for (r, p) in points.iter().enumerate() {
+            for (row, p) in points.iter().enumerate() {
                 if p.len() != k {
-                    return Err(format!(
-                        "[design] points[{r}]: {} values for {k} factors",
-                        p.len()
-                    ));
+                    return Err(DesignError::PointLength {
+                        row,
+                        got: p.len(),
+                        factors: k,
+                    });
                 }
-                for (x, f) in p.iter().zip(factors) {
-                    if !(x.is_finite() && *x >= f.low && *x <= f.high) {
-                        return Err(format!(
-                            "[design] points[{r}]: {} = {x} lies outside [{}, {}]",
-                            f.name, f.low, f.high
-                        ));
+                for (&value, f) in p.iter().zip(factors) {
+                    if !(value.is_finite() && value >= f.low && value <= f.high) {
+                        return Err(DesignError::PointOutside {
+                            row,
+                            name: f.name.clone(),
+                            value,
+                            low: f.low,
+                            high: f.high,
+                        });
                     }
                 }
             }
-            return Ok(points.clone());
+            return Ok(None);
         }
         DesignSpec::Grid { levels } => {
             let levels: Vec<i64> = match levels {
                 Levels::All(n) => vec![*n; k],
                 Levels::Each(v) if v.len() == k => v.clone(),
                 Levels::Each(v) => {
-                    return Err(format!(
-                        "[design] levels: {} counts for {k} factors",
-                        v.len()
-                    ));
+                    return Err(DesignError::LevelCounts {
+                        got: v.len(),
+                        factors: k,
+                    });
                 }
             };
             let mut ls = Vec::new();
-            for (l, f) in levels.iter().zip(factors) {
-                if *l < 2 {
-                    return Err(format!(
-                        "[design] levels: {} for `{}`; a grid needs at least 2 (ends included)",
-                        l, f.name
-                    ));
+            for (&l, f) in levels.iter().zip(factors) {
+                if l < 2 {
+                    return Err(DesignError::TooFewLevels {
+                        name: f.name.clone(),
+                        levels: l,
+                    });
                 }
-                ls.push(*l as usize);
+                ls.push(l as usize);
             }
             let total = ls.iter().try_fold(1usize, |a, &l| a.checked_mul(l));
             if total.is_none_or(|t| t > 1 << 32) {
-                return Err("[design] levels: the grid has more than 2^32 runs".into());
+                return Err(DesignError::GridTooLarge);
             }
             design::grid(&ls)
         }
         DesignSpec::Bbd { center } => {
             if !(3..=7).contains(&k) {
-                return Err(format!(
-                    "[design] bbd: Box–Behnken takes 3 to 7 factors, not {k}"
-                ));
+                return Err(DesignError::BbdFactors(k));
             }
             design::bbd(k, count("center", *center)?)
         }
@@ -334,80 +554,58 @@ fn points(d: &DesignSpec, factors: &[Factor]) -> Result<Vec<Vec<f64>>, String> {
             let a = match alpha {
                 Alpha::Named(s) if s == "face" => 1.0,
                 Alpha::Named(s) if s == "rotatable" => design::rotatable_alpha(k),
-                Alpha::Named(s) => {
-                    return Err(format!(
-                        "[design] alpha: `{s}`; expected \"face\", \"rotatable\" or a number"
-                    ));
-                }
+                Alpha::Named(s) => return Err(DesignError::AlphaName(s.clone())),
                 Alpha::Value(a) if a.is_finite() && *a > 0.0 => *a,
-                Alpha::Value(a) => return Err(format!("[design] alpha: {a} must be > 0")),
+                Alpha::Value(a) => return Err(DesignError::AlphaValue(*a)),
             };
             if k > 20 {
-                return Err(format!(
-                    "[design] ccd: {k} factors make 2^{k} factorial runs"
-                ));
+                return Err(DesignError::CcdTooLarge(k));
             }
             design::ccd(k, a, count("center", *center)?)
         }
         DesignSpec::Lhs { samples, seed } => design::lhs(k, count("samples", *samples)?, *seed),
         DesignSpec::Sobol { samples, seed } => {
             if k > design::SOBOL_MAX_DIMS {
-                return Err(format!(
-                    "[design] sobol: at most {} factors",
-                    design::SOBOL_MAX_DIMS
-                ));
+                return Err(DesignError::TooManyFactors {
+                    kind: "sobol",
+                    max: design::SOBOL_MAX_DIMS,
+                });
             }
-            let seed = u32::try_from(*seed)
-                .map_err(|_| format!("[design] seed: {seed} must be below 2^32"))?;
+            let seed = seed32(*seed)?;
             let n = count("samples", *samples)?;
             if n > u32::MAX as usize {
-                return Err(format!("[design] samples: {n} exceeds 2^32"));
+                return Err(DesignError::TooManyRuns(n.to_string()));
             }
             design::sobol(k, n, seed)
         }
         DesignSpec::Saltelli { samples, seed } => {
             if 2 * k > design::SOBOL_MAX_DIMS {
-                return Err(format!(
-                    "[design] saltelli: at most {} factors",
-                    design::SOBOL_MAX_DIMS / 2
-                ));
+                return Err(DesignError::TooManyFactors {
+                    kind: "saltelli",
+                    max: design::SOBOL_MAX_DIMS / 2,
+                });
             }
-            let seed = u32::try_from(*seed)
-                .map_err(|_| format!("[design] seed: {seed} must be below 2^32"))?;
+            let seed = seed32(*seed)?;
             let n = count("samples", *samples)?;
             if n.checked_mul(k + 2).is_none_or(|r| r > u32::MAX as usize) {
-                return Err(format!("[design] samples: {n}·(d + 2) runs exceed 2^32"));
+                return Err(DesignError::TooManyRuns(format!("{n}·(d + 2)")));
             }
-            // The scheme's unit cube [0, 1)^d in coded units.
-            crate::sensitivity::design(k, n, seed)
-                .into_iter()
-                .map(|p| p.into_iter().map(|u| 2.0 * u - 1.0).collect())
-                .collect()
+            design::saltelli(k, n, seed)
         }
-    };
-    Ok(coded
-        .into_iter()
-        .map(|p| {
-            p.iter()
-                .zip(factors)
-                .map(|(&c, f)| design::decode(c, f.low, f.high))
-                .collect()
-        })
-        .collect())
+    }))
 }
 
 /// `[baseline]`: a value for every factor, inside its range or not (a
 /// baseline may sit outside the swept box), by factor name.
-fn baseline(t: &toml::Table, factors: &[Factor]) -> Result<Vec<f64>, String> {
+fn baseline(t: &toml::Table, factors: &[Factor]) -> Result<Vec<f64>, PlanError> {
+    let names: Vec<String> = factors.iter().map(|f| f.name.clone()).collect();
     for key in t.keys() {
-        if !factors.iter().any(|f| f.name == *key) {
-            let names: Vec<&str> = factors.iter().map(|f| f.name.as_str()).collect();
-            return Err(format!(
-                "[baseline]: `{key}` is not a factor{}",
-                crate::suggest::nearest(key, names.iter().copied())
-                    .map(|s| format!(" (did you mean `{s}`?)"))
-                    .unwrap_or_else(|| format!(" (factors: {})", names.join(", ")))
-            ));
+        if !names.contains(key) {
+            return Err(PlanError::Baseline(BaselineError::NotAFactor {
+                key: key.clone(),
+                suggestion: crate::suggest::nearest(key, names.iter().map(String::as_str)),
+                factors: names.clone(),
+            }));
         }
     }
     factors
@@ -415,30 +613,23 @@ fn baseline(t: &toml::Table, factors: &[Factor]) -> Result<Vec<f64>, String> {
         .map(|f| match t.get(&f.name) {
             Some(toml::Value::Float(v)) if v.is_finite() => Ok(*v),
             Some(toml::Value::Integer(v)) => Ok(*v as f64),
-            Some(v) => Err(format!("[baseline]: `{}` = {v} is not a number", f.name)),
-            None => Err(format!("[baseline]: no value for factor `{}`", f.name)),
+            Some(v) => Err(BaselineError::NotANumber {
+                name: f.name.clone(),
+                value: v.to_string(),
+            }),
+            None => Err(BaselineError::Missing(f.name.clone())),
         })
-        .collect()
+        .collect::<Result<_, _>>()
+        .map_err(PlanError::Baseline)
 }
 
 /// `[fit]`: model name and reduction level.
-fn fit_settings(f: &FitSpec) -> Result<FitSettings, String> {
-    let model = match f.model.as_str() {
-        "linear" => ModelChoice::Order(Order::Linear),
-        "2fi" => ModelChoice::Order(Order::TwoFi),
-        "quadratic" => ModelChoice::Order(Order::Quadratic),
-        "cubic" => ModelChoice::Order(Order::Cubic),
-        "auto" => ModelChoice::Auto,
-        m => {
-            return Err(format!(
-                "[fit]: `model` = `{m}`: expected linear, 2fi, quadratic, cubic or auto"
-            ));
-        }
-    };
+fn fit_settings(f: &FitSpec) -> Result<FitSettings, PlanError> {
+    let model = ModelChoice::parse(&f.model).ok_or_else(|| PlanError::FitModel(f.model.clone()))?;
     if let Some(a) = f.reduce
         && !(a > 0.0 && a < 1.0)
     {
-        return Err(format!("[fit]: `reduce` = {a} must lie in (0, 1)"));
+        return Err(PlanError::FitReduce(a));
     }
     Ok(FitSettings {
         model,

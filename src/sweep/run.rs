@@ -6,7 +6,7 @@
 
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -16,7 +16,7 @@ use thiserror::Error;
 use super::SweepPlan;
 use crate::backend::Backend;
 use crate::model::{Params, SCALAR_KEYS};
-use crate::report::{AtomicFile, results};
+use crate::results::{AtomicFile, csv as results, sidecar};
 
 /// `--shard K/N`: the runs with run % N == K.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -99,13 +99,6 @@ struct Journal {
     header: String,
     /// Wall time spent on the rows already in the partial file, s.
     elapsed_s: f64,
-}
-
-/// `FILE.csv.meta.json` and friends: the output path with a suffix appended.
-pub fn sidecar(out: &Path, suffix: &str) -> PathBuf {
-    let mut s = out.as_os_str().to_os_string();
-    s.push(suffix);
-    PathBuf::from(s)
 }
 
 /// The runs a shard holds, in plan order.
@@ -208,7 +201,7 @@ pub fn run(
     let p = &plan.base;
     let meta = json!({
         "spec": { "name": plan.name, "hash": plan.hash },
-        "design": plan.design.kind(),
+        "design": plan.design.kind().name(),
         "factors": plan.factors.iter().map(|f| json!({"name": f.name, "key": f.key, "low": f.low, "high": f.high})).collect::<Vec<_>>(),
         "model": params_json(p),
         "runs": plan.runs(),

@@ -1,7 +1,7 @@
 //! The sweep file (DESIGN.md "Sweep file"), parsed with serde exactly as
 //! written; [`super::plan`] validates it into a plan.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// A sweep file as written.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -116,7 +116,7 @@ pub struct FactorSpec {
 }
 
 /// `levels = 32` or `levels = [32, 16, 8]`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum Levels {
     All(i64),
@@ -124,7 +124,7 @@ pub enum Levels {
 }
 
 /// `alpha = "face"`, `"rotatable"` or a number.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(untagged)]
 pub enum Alpha {
     Named(String),
@@ -132,7 +132,7 @@ pub enum Alpha {
 }
 
 /// The design table, by kind.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum DesignSpec {
     /// Explicit points in actual units, one row per run, factor order.
@@ -164,7 +164,7 @@ pub enum DesignSpec {
         seed: u64,
     },
     /// Saltelli's scheme for Sobol' indices: `samples`·(d + 2) runs, in the
-    /// order A, B, A_B^(1), …, A_B^(d) (see `sensitivity::design`).
+    /// order A, B, A_B^(1), …, A_B^(d) (see `design::saltelli`).
     Saltelli {
         samples: i64,
         #[serde(default)]
@@ -172,18 +172,57 @@ pub enum DesignSpec {
     },
 }
 
-impl DesignSpec {
+/// The kinds of design.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DesignKind {
+    Table,
+    Grid,
+    Bbd,
+    Ccd,
+    Lhs,
+    Sobol,
+    Saltelli,
+}
+
+impl DesignKind {
     /// The `kind` as written in the file.
-    pub fn kind(&self) -> &'static str {
+    pub fn name(self) -> &'static str {
         match self {
-            DesignSpec::Table { .. } => "table",
-            DesignSpec::Grid { .. } => "grid",
-            DesignSpec::Bbd { .. } => "bbd",
-            DesignSpec::Ccd { .. } => "ccd",
-            DesignSpec::Lhs { .. } => "lhs",
-            DesignSpec::Sobol { .. } => "sobol",
-            DesignSpec::Saltelli { .. } => "saltelli",
+            DesignKind::Table => "table",
+            DesignKind::Grid => "grid",
+            DesignKind::Bbd => "bbd",
+            DesignKind::Ccd => "ccd",
+            DesignKind::Lhs => "lhs",
+            DesignKind::Sobol => "sobol",
+            DesignKind::Saltelli => "saltelli",
         }
+    }
+}
+
+impl std::fmt::Display for DesignKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl DesignSpec {
+    pub fn kind(&self) -> DesignKind {
+        match self {
+            DesignSpec::Table { .. } => DesignKind::Table,
+            DesignSpec::Grid { .. } => DesignKind::Grid,
+            DesignSpec::Bbd { .. } => DesignKind::Bbd,
+            DesignSpec::Ccd { .. } => DesignKind::Ccd,
+            DesignSpec::Lhs { .. } => DesignKind::Lhs,
+            DesignSpec::Sobol { .. } => DesignKind::Sobol,
+            DesignSpec::Saltelli { .. } => DesignKind::Saltelli,
+        }
+    }
+
+    /// A canonical serialisation (JSON, fields in declaration order, floats
+    /// in shortest round-trip form) for hashing: stable across compiler
+    /// versions, unlike `Debug`.
+    pub fn canonical(&self) -> String {
+        serde_json::to_string(self).expect("a design serialises")
     }
 }
 

@@ -3,6 +3,43 @@
 //! sum of terms `[number *] name` or `number`; names are factors or
 //! responses. Parsed into the canonical form  Σ aⱼ·xⱼ + Σ cₖ·rₖ ≤ b.
 
+use thiserror::Error;
+
+use crate::model::ParamError;
+
+/// Why a name in an objective or a constraint is not a usable response.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ResponseError {
+    /// Not in the catalogue (with the nearest name).
+    #[error(transparent)]
+    Unknown(#[from] ParamError),
+    #[error("`{0}` is not among the sweep's `responses` (add it there)")]
+    NotRecorded(String),
+}
+
+/// A constraint that does not parse, or names what it cannot use.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ExprError {
+    #[error("`{0}` is not a number")]
+    NotANumber(String),
+    #[error("`{0}` must be `{0}=` (constraints are inclusive)")]
+    Strict(char),
+    #[error("unexpected `{0}`")]
+    Unexpected(char),
+    #[error("a side of the inequality is empty")]
+    EmptySide,
+    #[error("expected `+` or `-` between terms")]
+    ExpectedSign,
+    #[error("expected a number or a name")]
+    ExpectedTerm,
+    #[error("a constraint needs exactly one `<=` or `>=`, not {0}")]
+    Relations(usize),
+    #[error("the constraint names no factor or response")]
+    Empty,
+    #[error(transparent)]
+    Response(#[from] ResponseError),
+}
+
 /// A linear inequality in factors and responses: a·x + c·r ≤ b.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Inequality {
@@ -40,7 +77,7 @@ enum Token {
     Ge,
 }
 
-fn tokens(text: &str) -> Result<Vec<Token>, String> {
+fn tokens(text: &str) -> Result<Vec<Token>, ExprError> {
     let mut out = Vec::new();
     let chars: Vec<char> = text.chars().collect();
     let mut i = 0;
@@ -75,7 +112,7 @@ fn tokens(text: &str) -> Result<Vec<Token>, String> {
                 }
                 let s: String = chars[start..i].iter().collect();
                 out.push(Token::Number(
-                    s.parse().map_err(|_| format!("`{s}` is not a number"))?,
+                    s.parse().map_err(|_| ExprError::NotANumber(s.clone()))?,
                 ));
             }
             c if c.is_ascii_alphabetic() || c == '_' => {
@@ -85,8 +122,8 @@ fn tokens(text: &str) -> Result<Vec<Token>, String> {
                 }
                 out.push(Token::Name(chars[start..i].iter().collect()));
             }
-            '<' | '>' => return Err(format!("`{c}` must be `{c}=` (constraints are inclusive)")),
-            _ => return Err(format!("unexpected `{c}`")),
+            '<' | '>' => return Err(ExprError::Strict(c)),
+            _ => return Err(ExprError::Unexpected(c)),
         }
     }
     Ok(out)
@@ -95,11 +132,11 @@ fn tokens(text: &str) -> Result<Vec<Token>, String> {
 /// One side: (name, coefficient) terms and a constant.
 type Side = (Vec<(String, f64)>, f64);
 
-fn side(toks: &[Token]) -> Result<Side, String> {
+fn side(toks: &[Token]) -> Result<Side, ExprError> {
     let (mut terms, mut constant) = (Vec::new(), 0.0);
     let mut i = 0;
     if toks.is_empty() {
-        return Err("a side of the inequality is empty".into());
+        return Err(ExprError::EmptySide);
     }
     while i < toks.len() {
         let mut sign = 1.0;
@@ -107,7 +144,7 @@ fn side(toks: &[Token]) -> Result<Side, String> {
             match toks[i] {
                 Token::Plus => {}
                 Token::Minus => sign = -1.0,
-                _ => return Err("expected `+` or `-` between terms".into()),
+                _ => return Err(ExprError::ExpectedSign),
             }
             i += 1;
         }
@@ -124,7 +161,7 @@ fn side(toks: &[Token]) -> Result<Side, String> {
                 terms.push((n.clone(), sign));
                 i += 1;
             }
-            _ => return Err("expected a number or a name".into()),
+            _ => return Err(ExprError::ExpectedTerm),
         }
     }
     Ok((terms, constant))
@@ -135,14 +172,14 @@ fn side(toks: &[Token]) -> Result<Side, String> {
 pub fn parse(
     text: &str,
     factors: &[String],
-    response: &dyn Fn(&str) -> Result<usize, String>,
-) -> Result<Inequality, String> {
+    response: &dyn Fn(&str) -> Result<usize, ResponseError>,
+) -> Result<Inequality, ExprError> {
     let toks = tokens(text)?;
     let ops: Vec<usize> = (0..toks.len())
         .filter(|&i| matches!(toks[i], Token::Le | Token::Ge))
         .collect();
     let [op] = ops[..] else {
-        return Err("a constraint needs exactly one `<=` or `>=`".into());
+        return Err(ExprError::Relations(ops.len()));
     };
     let (left, right) = (side(&toks[..op])?, side(&toks[op + 1..])?);
     // left ≤ right  ⇔  left − right ≤ 0; ≥ flips the sign.
@@ -170,7 +207,7 @@ pub fn parse(
         }
     }
     if ineq.factors.iter().all(|&a| a == 0.0) && ineq.responses.iter().all(|&(_, c)| c == 0.0) {
-        return Err("the constraint names no factor or response".into());
+        return Err(ExprError::Empty);
     }
     Ok(ineq)
 }
@@ -183,10 +220,10 @@ mod tests {
         ["tha", "thb", "thc"].map(String::from).to_vec()
     }
 
-    fn resp(n: &str) -> Result<usize, String> {
+    fn resp(n: &str) -> Result<usize, ResponseError> {
         match n {
             "up.thrust.overshoot" => Ok(7),
-            _ => Err(format!("no response `{n}`")),
+            _ => Err(ResponseError::NotRecorded(n.to_string())),
         }
     }
 
@@ -212,13 +249,13 @@ mod tests {
         for (text, says) in [
             ("tha < 3", "`<=`"),
             ("tha <= 3 <= 4", "exactly one"),
-            ("thx <= 3", "no response `thx`"),
+            ("thx <= 3", "`thx` is not among"),
             ("3 <= 4", "names no factor"),
             ("tha thb <= 3", "`+` or `-`"),
             ("<= 3", "empty"),
         ] {
             let e = parse(text, &factors(), &resp).unwrap_err();
-            assert!(e.contains(says), "{text}: {e}");
+            assert!(e.to_string().contains(says), "{text}: {e}");
         }
     }
 }

@@ -6,9 +6,59 @@
 //!   dᵢ ∈ [0, 1] and D = (Π dᵢ^{Iᵢ})^{1/Σ Iᵢ} is maximised;
 //! - `constraints`: linear inequalities in factors and responses.
 
-use super::expr::{self, Inequality};
+use thiserror::Error;
+
+use super::expr::{self, ExprError, Inequality, ResponseError};
+use super::spec::{DesireSpec, ObjectiveSpec, ScaledSpec};
 use crate::metrics::response_index;
-use crate::sweep::spec::{DesireSpec, ObjectiveSpec, ScaledSpec};
+
+/// A bad `[[objective]]` table: names it and the entry.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("[[objective]] `{name}`: {problem}")]
+pub struct ResolveError {
+    pub name: String,
+    pub problem: Problem,
+}
+
+/// What is wrong in an `[[objective]]` table.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum Problem {
+    #[error("minimize[{index}]: {term}")]
+    Minimize { index: usize, term: TermError },
+    #[error("desirability[{index}]: {term}")]
+    Desirability { index: usize, term: TermError },
+    #[error("give `minimize` or `desirability`, not both")]
+    Both,
+    #[error("needs a non-empty `minimize` or `desirability` list")]
+    Neither,
+    #[error("constraints[{index}] `{text}`: {error}")]
+    Constraint {
+        index: usize,
+        text: String,
+        error: ExprError,
+    },
+}
+
+/// A bad entry of a `minimize` or `desirability` list.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum TermError {
+    #[error(transparent)]
+    Response(#[from] ResponseError),
+    #[error("`{what}` = {value} must be a positive number")]
+    NotPositive { what: &'static str, value: f64 },
+    #[error("`low` = {low} must be below `high` = {high}")]
+    Range { low: f64, high: f64 },
+    #[error("`target` = {0} must lie strictly between `low` and `high`")]
+    TargetOutside(f64),
+    #[error("goal `target` needs `target = VALUE`")]
+    TargetMissing,
+    #[error("`target` is only for goal `target`, not `{0}`")]
+    TargetUnwanted(String),
+    #[error("`goal` = `{0}`: expected `minimize`, `maximize` or `target`")]
+    Goal(String),
+    #[error("`importance` = {0} must lie in 1..5")]
+    Importance(f64),
+}
 
 /// wᵢ·rᵢ/sᵢ.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,14 +122,15 @@ impl Objective {
         spec: &ObjectiveSpec,
         factors: &[String],
         recorded: &[usize],
-    ) -> Result<Objective, String> {
-        let here = format!("[[objective]] `{}`", spec.name);
-        let response = |name: &str| -> Result<usize, String> {
-            let i = response_index(name).map_err(|e| e.to_string())?;
+    ) -> Result<Objective, ResolveError> {
+        let fail = |problem| ResolveError {
+            name: spec.name.clone(),
+            problem,
+        };
+        let response = |name: &str| -> Result<usize, ResponseError> {
+            let i = response_index(name)?;
             if !recorded.contains(&i) {
-                return Err(format!(
-                    "`{name}` is not among the sweep's `responses` (add it there)"
-                ));
+                return Err(ResponseError::NotRecorded(name.to_string()));
             }
             Ok(i)
         };
@@ -88,38 +139,36 @@ impl Objective {
                 terms
                     .iter()
                     .enumerate()
-                    .map(|(i, t)| scaled(t, &response).map_err(|e| format!("minimize[{i}]: {e}")))
-                    .collect::<Result<_, _>>()
-                    .map_err(|e| format!("{here}: {e}"))?,
+                    .map(|(index, t)| {
+                        scaled(t, &response).map_err(|term| fail(Problem::Minimize { index, term }))
+                    })
+                    .collect::<Result<_, _>>()?,
             ),
             (None, Some(terms)) if !terms.is_empty() => Goal::Desirability(
                 terms
                     .iter()
                     .enumerate()
-                    .map(|(i, t)| {
-                        desire(t, &response).map_err(|e| format!("desirability[{i}]: {e}"))
+                    .map(|(index, t)| {
+                        desire(t, &response)
+                            .map_err(|term| fail(Problem::Desirability { index, term }))
                     })
-                    .collect::<Result<_, _>>()
-                    .map_err(|e| format!("{here}: {e}"))?,
+                    .collect::<Result<_, _>>()?,
             ),
-            (Some(_), Some(_)) => {
-                return Err(format!(
-                    "{here}: give `minimize` or `desirability`, not both"
-                ));
-            }
-            _ => {
-                return Err(format!(
-                    "{here}: needs a non-empty `minimize` or `desirability` list"
-                ));
-            }
+            (Some(_), Some(_)) => return Err(fail(Problem::Both)),
+            _ => return Err(fail(Problem::Neither)),
         };
         let constraints = spec
             .constraints
             .iter()
             .enumerate()
-            .map(|(i, c)| {
-                expr::parse(c, factors, &response)
-                    .map_err(|e| format!("{here}: constraints[{i}] `{c}`: {e}"))
+            .map(|(index, c)| {
+                expr::parse(c, factors, &response).map_err(|error| {
+                    fail(Problem::Constraint {
+                        index,
+                        text: c.clone(),
+                        error,
+                    })
+                })
             })
             .collect::<Result<_, _>>()?;
         Ok(Objective {
@@ -147,18 +196,6 @@ impl Objective {
             new
         });
         out
-    }
-
-    /// The constraints that name only factors, as a·x ≤ b.
-    pub fn linear(&self) -> Vec<super::Linear> {
-        self.constraints
-            .iter()
-            .filter(|c| c.is_linear())
-            .map(|c| super::Linear {
-                a: c.factors.clone(),
-                b: c.bound,
-            })
-            .collect()
     }
 
     /// What the optimiser minimises: Σ wᵢrᵢ/sᵢ, or 1 − D.
@@ -194,18 +231,17 @@ impl Objective {
     }
 }
 
-fn positive(what: &str, v: f64) -> Result<f64, String> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
+fn positive(what: &'static str, value: f64) -> Result<f64, TermError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
     } else {
-        Err(format!("`{what}` = {v} must be a positive number"))
+        Err(TermError::NotPositive { what, value })
     }
 }
 
-fn scaled(
-    t: &ScaledSpec,
-    response: &dyn Fn(&str) -> Result<usize, String>,
-) -> Result<Scaled, String> {
+type Resolve<'a> = &'a dyn Fn(&str) -> Result<usize, ResponseError>;
+
+fn scaled(t: &ScaledSpec, response: Resolve) -> Result<Scaled, TermError> {
     Ok(Scaled {
         response: response(&t.response)?,
         scale: positive("scale", t.scale)?,
@@ -213,40 +249,26 @@ fn scaled(
     })
 }
 
-fn desire(
-    t: &DesireSpec,
-    response: &dyn Fn(&str) -> Result<usize, String>,
-) -> Result<Desire, String> {
+fn desire(t: &DesireSpec, response: Resolve) -> Result<Desire, TermError> {
     if !(t.low.is_finite() && t.high.is_finite() && t.low < t.high) {
-        return Err(format!(
-            "`low` = {} must be below `high` = {}",
-            t.low, t.high
-        ));
+        return Err(TermError::Range {
+            low: t.low,
+            high: t.high,
+        });
     }
     let want = match (t.goal.as_str(), t.target) {
         ("minimize", None) => Want::Minimize,
         ("maximize", None) => Want::Maximize,
         ("target", Some(v)) if v > t.low && v < t.high => Want::Target(v),
-        ("target", Some(v)) => {
-            return Err(format!(
-                "`target` = {v} must lie strictly between `low` and `high`"
-            ));
-        }
-        ("target", None) => return Err("goal `target` needs `target = VALUE`".into()),
+        ("target", Some(v)) => return Err(TermError::TargetOutside(v)),
+        ("target", None) => return Err(TermError::TargetMissing),
         ("minimize" | "maximize", Some(_)) => {
-            return Err(format!(
-                "`target` is only for goal `target`, not `{}`",
-                t.goal
-            ));
+            return Err(TermError::TargetUnwanted(t.goal.clone()));
         }
-        (g, _) => {
-            return Err(format!(
-                "`goal` = `{g}`: expected `minimize`, `maximize` or `target`"
-            ));
-        }
+        (g, _) => return Err(TermError::Goal(g.to_string())),
     };
     if !(1.0..=5.0).contains(&t.importance) {
-        return Err(format!("`importance` = {} must lie in 1..5", t.importance));
+        return Err(TermError::Importance(t.importance));
     }
     Ok(Desire {
         response: response(&t.response)?,

@@ -4,7 +4,10 @@
 
 use crate::metrics::{Outcome, response_names};
 
-use super::fmt_float;
+/// A float in shortest round-trip form (Rust's `{:?}`), for CSV and tables.
+pub fn fmt_float(x: f64) -> String {
+    format!("{x:?}")
+}
 
 /// The header line (without newline).
 pub fn header(factors: &[String], responses: &[usize]) -> String {

@@ -1,0 +1,111 @@
+//! `fit`: one response surface fitted to a results CSV, with its ANOVA.
+
+use std::path::PathBuf;
+
+use clap::ValueEnum;
+
+use shiftsweep::metrics::{catalogue, response_index};
+use shiftsweep::report;
+use shiftsweep::rsm::{self, ModelChoice, Order, data::Data};
+
+use super::args::{out_file, print_json, unit_interval, write};
+use super::{Failure, Within};
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModelArg {
+    Linear,
+    #[value(name = "2fi")]
+    TwoFi,
+    Quadratic,
+    Cubic,
+    /// The highest order the sequential sums of squares find significant (0.05).
+    Auto,
+}
+
+impl From<ModelArg> for ModelChoice {
+    fn from(m: ModelArg) -> ModelChoice {
+        match m {
+            ModelArg::Linear => ModelChoice::Order(Order::Linear),
+            ModelArg::TwoFi => ModelChoice::Order(Order::TwoFi),
+            ModelArg::Quadratic => ModelChoice::Order(Order::Quadratic),
+            ModelArg::Cubic => ModelChoice::Order(Order::Cubic),
+            ModelArg::Auto => ModelChoice::Auto,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// A results CSV (`run,<factors>,status,<responses>`).
+    data: PathBuf,
+    /// The factor columns, comma-separated.
+    #[arg(long, value_delimiter = ',', required = true)]
+    factors: Vec<String>,
+    /// The response column.
+    #[arg(long)]
+    response: String,
+    #[arg(long, value_enum, default_value = "quadratic")]
+    model: ModelArg,
+    /// Hierarchical backward elimination at this significance level, in (0, 1).
+    #[arg(long, value_name = "ALPHA", value_parser = unit_interval)]
+    reduce: Option<f64>,
+    /// Keeps rows whose status is not ok.
+    #[arg(long)]
+    include_failed: bool,
+    /// Prints every number as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Writes the coefficients as CSV (term, coef_actual, coef_coded, se, t, p).
+    #[arg(long, value_name = "FILE.csv")]
+    surface: Option<PathBuf>,
+}
+
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let data = Data::from_csv(
+        &args.data,
+        &args.factors,
+        &args.response,
+        args.include_failed,
+    )?;
+    let analysis = rsm::analyse(&data, args.model.into(), args.reduce).map_err(|error| Within {
+        context: format!("{}: {}", args.data.display(), args.response),
+        error,
+    })?;
+    if data.failed > 0 && !args.include_failed {
+        eprintln!(
+            "{}: {} rows with a status other than ok left out (--include-failed keeps them)",
+            args.data.display(),
+            data.failed
+        );
+    }
+    if data.missing > 0 {
+        eprintln!(
+            "{}: {} rows without a value of {} left out",
+            args.data.display(),
+            data.missing,
+            args.response
+        );
+    }
+    let subject = report::fit::Subject {
+        response: &args.response,
+        unit: response_index(&args.response)
+            .ok()
+            .map(|i| catalogue()[i].unit()),
+        model: analysis.model_name(args.reduce),
+        data: &data,
+    };
+    if let Some(path) = &args.surface {
+        out_file("--surface", path)?;
+        write(
+            path,
+            "surface",
+            report::fit::surface_csv(&analysis).as_bytes(),
+        )?;
+    }
+    if args.json {
+        print_json(&report::fit::json(&analysis, &subject))
+    } else {
+        print!("{}", report::fit::table(&analysis, &subject));
+        Ok(())
+    }
+}

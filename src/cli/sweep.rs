@@ -1,0 +1,63 @@
+//! `sweep`: every run of a sweep file (or one shard of it) into a results CSV.
+
+use std::path::PathBuf;
+
+use shiftsweep::sweep::SweepPlan;
+use shiftsweep::sweep::run::{self as sweep_run, Shard};
+
+use super::Failure;
+use super::args::{DeviceArgs, PrecisionArg, at_least, out_file, runs_line};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The sweep file (TOML).
+    spec: PathBuf,
+    /// The results CSV; its meta file is written beside it (FILE.csv.meta.json).
+    #[arg(long, value_name = "FILE.csv")]
+    out: PathBuf,
+    #[command(flatten)]
+    device: DeviceArgs,
+    #[arg(long, value_enum, default_value = "f32")]
+    precision: PrecisionArg,
+    /// Only the runs with run % N == K (for job arrays); rejoin with `merge`.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<Shard>,
+    /// Continue an interrupted sweep from FILE.csv.partial.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Runs per checkpointed chunk (default: about a second of work).
+    #[arg(long, value_name = "N", value_parser = at_least::<1>)]
+    chunk: Option<usize>,
+}
+
+pub fn run(args: &Args) -> Result<(), Failure> {
+    let plan = SweepPlan::load(&args.spec)?;
+    out_file("--out", &args.out)?;
+    let backend = args.device.open(args.precision)?;
+    let opts = sweep_run::Options {
+        shard: args.shard,
+        resume: args.resume,
+        progress: !args.quiet,
+        chunk: args.chunk,
+    };
+    if !args.quiet {
+        let runs = sweep_run::shard_runs(plan.runs(), args.shard).len();
+        eprintln!("{}", runs_line(&plan.name, runs, backend.as_ref()));
+    }
+    let summary = sweep_run::run(&plan, backend.as_ref(), &opts, &args.out)?;
+    if !args.quiet {
+        eprintln!(
+            "{}: {} rows ({} computed) in {:.2} s, {:.0} runs/s, {:.3e} steps/s",
+            args.out.display(),
+            summary.rows,
+            summary.computed,
+            summary.wall_s,
+            summary.runs_per_s,
+            summary.meta["steps_per_s"].as_f64().unwrap_or(0.0)
+        );
+    }
+    Ok(())
+}
