@@ -62,7 +62,7 @@ fn optimise(c: &mut Criterion) {
     let plain = ha();
     let mut constrained = ha();
     let factors = ["tha", "thb", "thc"].map(String::from);
-    let resolve = |n: &str| response_index(n).map_err(|e| e.to_string());
+    let resolve = |n: &str| response_index(n).map_err(expr::ResponseError::from);
     for text in ["thb <= tha - 3.5", "up.engine_speed.overshoot <= 90"] {
         constrained
             .constraints

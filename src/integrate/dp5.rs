@@ -3,6 +3,9 @@
 //! sign change along it, on any system of N states: the reference
 //! integrator's stepper, tested here on problems with closed-form solutions.
 
+// Index loops over stages and components follow the tableau.
+#![allow(clippy::needless_range_loop)]
+
 // Dormand–Prince 5(4) tableau.
 // Dormand–Prince 5(4) tableau.
 const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];

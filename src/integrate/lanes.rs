@@ -6,6 +6,9 @@
 //! each becomes one or two vector instructions. The integrator reads like the
 //! WGSL kernel, one lane's scalar code, with `select` where the kernel has it.
 
+// Index loops over lanes mirror the WGSL kernel's.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
 /// The element type of a pack: f32 or f64.

@@ -6,6 +6,9 @@
 //! lockstep integrator; the clutch energy and the energy ledger are integrated
 //! as quadratures.
 
+// Index loops over windows and state components follow MODEL.md.
+#![allow(clippy::needless_range_loop)]
+
 use super::dp5;
 use crate::metrics::{Accumulator, Outcome, StatusFlags, grid_time};
 use crate::model::rhs::{ClutchMode, Eval, OwcRegime, sig};

@@ -3,6 +3,9 @@
 //! energy ledger (§11). This is the reference integrator's right-hand side; the
 //! lockstep integrator has its own branch-free twin of §7.
 
+// Index loops over state components mirror the WGSL kernel's.
+#![allow(clippy::needless_range_loop)]
+
 use glam::DVec2;
 
 use super::schedule::{self, Controls};

@@ -8,6 +8,9 @@
 //! and the leverages are hᵢᵢ = ‖xᵢᵀR⁻¹‖², so PRESS = Σ (eᵢ/(1 − hᵢᵢ))² needs no
 //! refit.
 
+// Index loops over coefficients follow the algebra.
+#![allow(clippy::needless_range_loop)]
+
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::qr::no_pivoting::factor as qr;
 use faer::{Accum, Mat, MatRef, Par};

@@ -20,7 +20,7 @@ use crate::model::{Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
 #[error("{file}: {error}")]
 pub struct SpecError {
     pub file: String,
-    pub error: PlanError,
+    pub error: Box<PlanError>,
 }
 
 /// What is wrong in a sweep file.
@@ -243,7 +243,7 @@ impl SweepPlan {
         let file = path.display().to_string();
         let fail = |error| SpecError {
             file: file.clone(),
-            error,
+            error: Box::new(error),
         };
         let bytes = std::fs::read(path).map_err(|e| fail(PlanError::Read(e.to_string())))?;
         let text = String::from_utf8(bytes).map_err(|_| fail(PlanError::NotText))?;
@@ -254,7 +254,7 @@ impl SweepPlan {
     pub fn parse(text: &str, file: &str) -> Result<SweepPlan, SpecError> {
         let fail = |error| SpecError {
             file: file.to_string(),
-            error,
+            error: Box::new(error),
         };
         let spec: SweepSpec = toml::from_str(text)
             .map_err(|e| fail(PlanError::Syntax(e.to_string().trim_end().to_string())))?;
