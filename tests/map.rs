@@ -15,32 +15,7 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-const GRID: &str = r#"
-name = "map-test"
-responses = ["up.engine_speed.overshoot", "up.lock_time"]
-
-[[factor]]
-name = "tha"
-key = "schedule.up.fue2.start"
-low = 15.0
-high = 18.0
-
-[[factor]]
-name = "thb"
-key = "schedule.up.hyd.start"
-low = 12.0
-high = 13.0
-
-[[factor]]
-name = "thc"
-key = "schedule.up.pit2.start"
-low = 9.0
-high = 12.0
-
-[design]
-kind = "grid"
-levels = [9, 7, 3]
-"#;
+const GRID: &str = include_str!("data/map-grid.toml");
 
 /// The synthetic response: y = −(u − 0.5)² − 2(v + 1/3)² + w in coded
 /// units, its maximum inside the slice at level indices (6, 2) and its

@@ -14,34 +14,7 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-const SPEC: &str = r#"
-name = "sobol-test"
-responses = ["up.engine_speed.overshoot", "up.friction_torque.overshoot"]
-
-[[factor]]
-name = "tha"
-key = "schedule.up.fue2.start"
-low = 15.0
-high = 18.0
-
-[[factor]]
-name = "thb"
-key = "schedule.up.hyd.start"
-low = 12.0
-high = 13.0
-
-# The downshift's fuel ramp starts after the upshift window ends (38 s):
-# no upshift response can depend on it.
-[[factor]]
-name = "dummy"
-key = "schedule.down.fue1.start"
-low = 44.0
-high = 46.0
-
-[design]
-kind = "bbd"
-center = 3
-"#;
+const SPEC: &str = include_str!("data/sobol-sensitivity.toml");
 
 #[test]
 fn indices_of_the_simulator_and_of_the_surface() {

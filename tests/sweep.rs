@@ -32,30 +32,7 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 /// A 4×3×3 grid over the upshift timings and the clutch pressure (a model key).
-const GRID: &str = r#"
-name = "small-grid"
-responses = ["up.engine_speed.overshoot", "up.lock_time", "down.engage_time", "up.thrust.overshoot"]
-[model]
-"sim.t_end" = 60
-[[factor]]
-name = "tha"
-key = "schedule.up.fue2.start"
-low = 15.0
-high = 18.0
-[[factor]]
-name = "thb"
-key = "schedule.up.hyd.start"
-low = 12.0
-high = 13.0
-[[factor]]
-name = "pmax"
-key = "clutch.pressure_max"
-low = 1.5e5
-high = 1.2e6
-[design]
-kind = "grid"
-levels = [4, 3, 3]
-"#;
+const GRID: &str = include_str!("data/small-grid.toml");
 
 fn sweep(dir: &Path, spec: &Path, out: &str, extra: &[&str], threads: Option<usize>) -> PathBuf {
     let out = dir.join(out);
