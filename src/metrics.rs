@@ -498,29 +498,18 @@ mod tests {
 
     #[test]
     fn overshoot_is_the_excursion_beyond_the_band() {
-        let s = SignalSummary {
-            first: 1.0,
-            last: 3.0,
-            max: 4.5,
-            min: 0.5,
+        let band = |first, last, max, min| SignalSummary {
+            first,
+            last,
+            max,
+            min,
             peak_rate: 0.0,
         };
+        let s = band(1.0, 3.0, 4.5, 0.5);
         assert_eq!(s.overshoot(), 1.5);
-        let s = SignalSummary {
-            first: 3.0,
-            last: 1.0,
-            max: 3.0,
-            min: -1.0,
-            peak_rate: 0.0,
-        };
+        let s = band(3.0, 1.0, 3.0, -1.0);
         assert_eq!(s.overshoot(), 2.0);
-        let s = SignalSummary {
-            first: 0.0,
-            last: 1.0,
-            max: 1.0,
-            min: 0.0,
-            peak_rate: 0.0,
-        };
+        let s = band(0.0, 1.0, 1.0, 0.0);
         assert_eq!(s.overshoot(), 0.0);
     }
 

@@ -15,6 +15,20 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// `map SPEC --out-dir OUT --data DATA --at AT`.
+fn map_at(spec: &Path, out: &Path, data: &Path, at: &str) -> std::process::Output {
+    shiftsweep(&[
+        "map",
+        s(spec),
+        "--out-dir",
+        s(out),
+        "--data",
+        s(data),
+        "--at",
+        at,
+    ])
+}
+
 const GRID: &str = include_str!("data/map-grid.toml");
 
 /// The synthetic response: y = −(u − 0.5)² − 2(v + 1/3)² + w in coded
@@ -157,16 +171,7 @@ fn at_holds_a_factor_at_its_nearest_level() {
     let dir = tempfile::tempdir().unwrap();
     let (spec, data) = setup(dir.path());
     let out = dir.path().join("maps");
-    let o = shiftsweep(&[
-        "map",
-        s(&spec),
-        "--out-dir",
-        s(&out),
-        "--data",
-        s(&data),
-        "--at",
-        "thc=11.6",
-    ]);
+    let o = map_at(&spec, &out, &data, "thc=11.6");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("thc = 11.6: the nearest grid level, 12"),
@@ -197,16 +202,7 @@ fn map_refuses_a_design_that_is_not_a_grid_and_bad_at() {
         ("thc=20", "outside the factor's range"),
         ("thc", "expected FACTOR=VALUE"),
     ] {
-        let o = shiftsweep(&[
-            "map",
-            s(&spec),
-            "--out-dir",
-            s(&out),
-            "--data",
-            s(&data),
-            "--at",
-            at,
-        ]);
+        let o = map_at(&spec, &out, &data, at);
         assert_eq!(o.status.code(), Some(2), "{at}: {}", stderr(&o));
         assert!(stderr(&o).contains(says), "{at}: {}", stderr(&o));
     }

@@ -258,6 +258,16 @@ impl<const W: usize> Mask<W> {
     pub fn splat(b: bool) -> Self {
         Mask([b; W])
     }
+
+    /// Lane by lane `f(self, o)`.
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(bool, bool) -> bool) -> Self {
+        let mut out = self.0;
+        for (a, b) in out.iter_mut().zip(o.0) {
+            *a = f(*a, b);
+        }
+        Mask(out)
+    }
 }
 
 macro_rules! binop {
@@ -295,11 +305,7 @@ impl<const W: usize> BitAnd for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
-        let mut out = self.0;
-        for (a, b) in out.iter_mut().zip(o.0) {
-            *a &= b;
-        }
-        Mask(out)
+        self.zip(o, |a, b| a & b)
     }
 }
 
@@ -307,11 +313,7 @@ impl<const W: usize> BitOr for Mask<W> {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
-        let mut out = self.0;
-        for (a, b) in out.iter_mut().zip(o.0) {
-            *a |= b;
-        }
-        Mask(out)
+        self.zip(o, |a, b| a | b)
     }
 }
 
