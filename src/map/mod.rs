@@ -461,17 +461,22 @@ mod tests {
             y[i] = Some((a - 17.5).powi(2) + 4.0 * (b - 12.9).powi(2));
             lock[i] = Some(if a > 17.0 { 25.0 } else { 15.0 });
         }
-        let mut want: Option<(usize, f64)> = None;
-        for i in 0..n {
-            let [a, b] = point(i, &mut m);
-            let (Some(v), Some(l)) = (y[i], lock[i]) else {
-                continue;
-            };
-            if b <= a - 3.0 && l <= 20.0 && want.is_none_or(|(_, w)| v < w) {
-                want = Some((i, v));
+        // The brute force: the least y over the ok points that meet both constraints.
+        let brute = |y: &[Option<f64>]| -> Option<(usize, f64)> {
+            let mut m = vec![0; 2];
+            let mut best: Option<(usize, f64)> = None;
+            for i in 0..n {
+                let [a, b] = point(i, &mut m);
+                let (Some(v), Some(l)) = (y[i], lock[i]) else {
+                    continue;
+                };
+                if b <= a - 3.0 && l <= 20.0 && best.is_none_or(|(_, w)| v < w) {
+                    best = Some((i, v));
+                }
             }
-        }
-        let (wi, wv) = want.unwrap();
+            best
+        };
+        let (wi, wv) = brute(&y).unwrap();
         let (lo, _) = y
             .iter()
             .enumerate()
@@ -481,17 +486,7 @@ mod tests {
         assert_ne!(lo, wi, "the constraints must exclude the bowl's bottom");
         // Remove the brute-force answer (a failed run): the next best must come out.
         y[wi] = None;
-        let mut next: Option<(usize, f64)> = None;
-        for i in 0..n {
-            let [a, b] = point(i, &mut m);
-            let (Some(v), Some(l)) = (y[i], lock[i]) else {
-                continue;
-            };
-            if b <= a - 3.0 && l <= 20.0 && next.is_none_or(|(_, w)| v < w) {
-                next = Some((i, v));
-            }
-        }
-        let (ni, nv) = next.unwrap();
+        let (ni, nv) = brute(&y).unwrap();
         assert!(nv >= wv);
         let fields = vec![y, lock];
         let (got, value) = grid_optimum(&lattice, &plan, &fields, &plan.objectives[0]).unwrap();
