@@ -56,64 +56,55 @@ fn fit_json_has_every_number_and_the_surface_file_evaluates() {
     let csv = std::fs::read_to_string(&surface).unwrap();
     assert!(csv.starts_with("term,coef_actual,coef_coded,se,t,p\n"));
     let x: [(&str, f64); 3] = [("tha", 15.0), ("thb", 12.5), ("thc", 12.0)];
-    let value = |name: &str| -> f64 {
-        name.split('*')
-            .map(|f| {
-                let (base, pow) = f
-                    .split_once('^')
-                    .map_or((f, 1), |(b, p)| (b, p.parse().unwrap()));
-                x.iter()
-                    .find(|(n, _)| *n == base)
-                    .map_or(1.0, |(_, v)| v.powi(pow))
-            })
-            .product()
-    };
-    // Σ cᵢ·termᵢ(x), and Σ |cᵢ·termᵢ(x)| for the rounding bound.
-    let sum = |terms: &mut dyn Iterator<Item = (String, f64)>, at: &dyn Fn(&str) -> f64| {
-        terms.fold((0.0, 0.0), |(s, a), (name, c)| {
-            let t = c * if name == "1" { 1.0 } else { at(&name) };
-            (s + t, a + t.abs())
-        })
-    };
-    let (yhat, scale) = sum(
-        &mut csv.lines().skip(1).map(|l| {
+    let (yhat, scale) = polynomial(
+        csv.lines().skip(1).map(|l| {
             let cells: Vec<&str> = l.split(',').collect();
             (cells[0].to_string(), cells[1].parse::<f64>().unwrap())
         }),
-        &value,
+        &x,
     );
     // The same prediction from the JSON's coded coefficients at the coded
     // point ((15, 12.5, 12) in the box [15, 18] × [12, 13] × [9, 12] is
     // (−1, 0, 1)): the two forms are one polynomial, so they agree to the
     // rounding of the sums, a few ε times the sum of the terms' magnitudes.
     let coded: [(&str, f64); 3] = [("tha", -1.0), ("thb", 0.0), ("thc", 1.0)];
-    let coded_value = |name: &str| -> f64 {
-        name.split('*')
-            .map(|f| {
-                let (base, pow) = f
-                    .split_once('^')
-                    .map_or((f, 1), |(b, p)| (b, p.parse().unwrap()));
-                coded
-                    .iter()
-                    .find(|(n, _)| *n == base)
-                    .map_or(1.0, |(_, v)| v.powi(pow))
-            })
-            .product()
-    };
-    let (ycoded, coded_scale) = sum(
-        &mut terms.iter().map(|t| {
+    let (ycoded, coded_scale) = polynomial(
+        terms.iter().map(|t| {
             (
                 t["name"].as_str().unwrap().to_string(),
                 t["coef_coded"].as_f64().unwrap(),
             )
         }),
-        &coded_value,
+        &coded,
     );
     let bound = 32.0 * f64::EPSILON * (scale + coded_scale);
     assert!(
         (yhat - ycoded).abs() <= bound,
         "actual {yhat} vs coded {ycoded} (bound {bound:e})"
     );
+}
+
+/// A surface term's monomial (`1`, `tha`, `tha^2`, `tha*thb`) at a point.
+fn monomial(name: &str, at: &[(&str, f64)]) -> f64 {
+    name.split('*')
+        .map(|f| {
+            let (base, pow) = f
+                .split_once('^')
+                .map_or((f, 1), |(b, p)| (b, p.parse().unwrap()));
+            at.iter()
+                .find(|(n, _)| *n == base)
+                .map_or(1.0, |(_, v)| v.powi(pow))
+        })
+        .product()
+}
+
+/// Σ cᵢ·termᵢ(x) over (term, coefficient) pairs, and Σ |cᵢ·termᵢ(x)| for the
+/// rounding bound.
+fn polynomial(terms: impl Iterator<Item = (String, f64)>, at: &[(&str, f64)]) -> (f64, f64) {
+    terms.fold((0.0, 0.0), |(s, a), (name, c)| {
+        let t = c * monomial(&name, at);
+        (s + t, a + t.abs())
+    })
 }
 
 #[test]

@@ -42,9 +42,13 @@ pub trait Element:
 /// Cody–Waite reduction x = n·ln2 + r, |r| ≤ ln2/2, a Taylor polynomial for
 /// e^r and 2^n built from the exponent bits: branch-free and free of
 /// float-to-int casts (Rust's saturating `as` is scalar code), so it
-/// vectorises; relative error below 2 ulp of the type.
+/// vectorises; relative error below 2 ulp of the type. The polynomial has
+/// `$terms` Taylor coefficients 1/k!, k = 0 … `$terms` − 1: enough that the
+/// first omitted term, (ln2/2)^terms / terms!, is below one ulp of the type.
+/// Each k! is exact in the type, so each coefficient is the correctly rounded
+/// 1/k! that the WGSL preludes write as literals.
 macro_rules! element_impl {
-    ($t:ident, $precision:ident, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, [$($c:expr),*]) => {
+    ($t:ident, $precision:ident, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
         impl Element for $t {
             const PRECISION: crate::metrics::Precision = crate::metrics::Precision::$precision;
             #[inline(always)]
@@ -80,9 +84,21 @@ macro_rules! element_impl {
                 let x = Element::min(Element::max(self, $lo), 0.0);
                 let n = (x * std::f64::consts::LOG2_E as $t + 0.5).floor();
                 let r = (x - n * $ln2_hi) - n * $ln2_lo;
-                let coeffs: &[$t] = &[$($c),*];
+                const COEFFS: [$t; $terms] = {
+                    let mut c = [0.0; $terms];
+                    let mut factorial: $t = 1.0;
+                    let mut k = 0;
+                    while k < $terms {
+                        if k > 0 {
+                            factorial *= k as $t;
+                        }
+                        c[k] = 1.0 / factorial;
+                        k += 1;
+                    }
+                    c
+                };
                 let mut p: $t = 0.0;
-                for &c in coeffs.iter().rev() {
+                for &c in COEFFS.iter().rev() {
                     p = p * r + c;
                 }
                 // 2^mant + (n + bias) holds the biased exponent n + bias in its low
@@ -95,25 +111,7 @@ macro_rules! element_impl {
     };
 }
 
-element_impl!(
-    f32,
-    F32,
-    23,
-    127,
-    -87.0,
-    0.693_145_75,
-    1.428_606_8e-6,
-    [
-        1.0,
-        1.0,
-        0.5,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5040.0
-    ]
-);
+element_impl!(f32, F32, 23, 127, -87.0, 0.693_145_75, 1.428_606_8e-6, 8);
 
 element_impl!(
     f64,
@@ -123,21 +121,7 @@ element_impl!(
     -708.0,
     6.931_471_803_691_238e-1,
     1.908_214_929_270_587_7e-10,
-    [
-        1.0,
-        1.0,
-        0.5,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5040.0,
-        1.0 / 40320.0,
-        1.0 / 362880.0,
-        1.0 / 3628800.0,
-        1.0 / 39916800.0,
-        1.0 / 479001600.0
-    ]
+    13
 );
 
 /// W values of one quantity, one per lane.
