@@ -1,8 +1,8 @@
-// The lockstep kernel: classical RK4 at fixed dt, one invocation per run, with
-// the clutch mode logic at step ends (MODEL.md §7–§8) and the accumulators of
-// §9–§10 updated as it goes, so that only the accumulators ever leave the
-// device. One dispatch advances every run over the steps span.k0..span.k1; the
-// host chunks the time span over dispatches.
+// The lockstep kernel: classical RK4 on the fixed grid t_k = k·dt, one
+// invocation per run, with the clutch switches of MODEL.md §8 located inside
+// the step and the accumulators of §9–§10 updated as it goes, so that only the
+// accumulators ever leave the device. One dispatch advances every run over the
+// steps span.k0..span.k1; the host chunks the time span over dispatches.
 //
 // This is the GPU twin of `src/integrate/lockstep.rs`, statement by statement:
 // the same constants (`Consts` is `RunConsts` there), the same operation order,
@@ -15,11 +15,17 @@ override UP_K0: u32;
 override UP_K1: u32;
 override DOWN_K0: u32;
 override DOWN_K1: u32;
-// dt, dt/2, dt/6 and 1/dt, each rounded once from f64.
+// dt and 1/dt, each rounded once from f64.
 override H: real;
-override HALF_H: real;
-override SIXTH_H: real;
 override INV_DT: real;
+
+// Passes per step, Illinois iterations per located switch and guards: the CPU
+// twin's PASSES, LOCATE_ITERATIONS and GUARDS (see there).
+const PASSES: u32 = 4u;
+const LOCATE_ITERATIONS: u32 = 10u;
+const GUARDS: u32 = 3u;
+// Schedule-kink slots per run (`consts::KINKS`), the last an empty sentinel.
+const KINKS: u32 = 24u;
 
 const LOG2_E: real = 1.4426950408889634;
 
@@ -95,16 +101,21 @@ struct Consts {
     inv_dur: array<real, 4>,
     kappa: real,
     inv_exp_den: real,
+    kink_step: array<real, KINKS>,
+    kink_frac: array<real, KINKS>,
 }
 
 // One run's state and accumulators: `RunState` of src/gpu/layout.rs. Window w's
 // entry for signal i is at w·11 + i; events at w·4 + (lock, unlock, engage,
-// release). Unset events are −1, unset end values NOT_SAMPLED (no NaN: the
-// kernel never relies on NaN semantics, which Vulkan leaves loose).
+// release), located at (events + event_frac)·dt. Unset events are −1, unset
+// end values NOT_SAMPLED (no NaN: the kernel never relies on NaN semantics,
+// which Vulkan leaves loose). `kink` indexes the run's next schedule kink.
 struct RunState {
     y: array<real, 11>,
     carry: array<real, 11>,
     mode: real,
+    owc: real,
+    kink: real,
     first: array<real, 22>,
     last: array<real, 22>,
     max: array<real, 22>,
@@ -112,6 +123,7 @@ struct RunState {
     rate: array<real, 22>,
     prev: array<real, 11>,
     events: array<real, 8>,
+    event_frac: array<real, 8>,
     clutch_energy: array<real, 2>,
     mode_at_up_end: real,
     delta_at_down_end: real,
@@ -120,6 +132,10 @@ struct RunState {
 }
 
 const NOT_SAMPLED: real = 2.0;
+// The one-way clutch's regimes: the CPU twin's OWC_FREE, OWC_LOADED, OWC_SEPARATING.
+const OWC_FREE: real = 0.0;
+const OWC_LOADED: real = 1.0;
+const OWC_SEPARATING: real = 2.0;
 const UNSET: real = -1.0;
 
 // The steps of this dispatch, and `one`: the bits of 1.0f, read at run time so
@@ -137,6 +153,10 @@ struct Span {
 
 var<private> c: Consts;
 var<private> s: RunState;
+// This invocation's run, and its next schedule kink (step index, fraction).
+var<private> run: u32;
+var<private> next_kink: real;
+var<private> next_kink_frac: real;
 
 struct Controls {
     fuel1: real,
@@ -155,38 +175,39 @@ fn exp_neg(x0: real) -> real {
     return ldexp(exp_poly(r), i32(n));
 }
 
-// ramp(t; t0, d) = clamp((t − t0)/d, 0, 1) for ramp i at t = kf·dt.
-fn ramp(kf: real, i: u32, inv_d: real) -> real {
-    let since = (kf - c.start_step[i]) * c.dt - c.start_frac[i];
+// ramp(t; t0, d) = clamp((t − t0)/d, 0, 1) for ramp i at t = (k + φ)·dt:
+// t − t0 = ((k − n0) + φ)·dt − f0.
+fn ramp(kf: real, phi: real, i: u32, inv_d: real) -> real {
+    let since = ((kf - c.start_step[i]) + phi) * c.dt - c.start_frac[i];
     return min(max(since * inv_d, 0.0), 1.0);
 }
 
 // low + step·[ramp(t; up) − ramp(t; down)]: the fuel and pitch schedules of §6.
-fn blend(kf: real, low: real, step: real, up_duration: u32, up: u32, down: u32) -> real {
-    return low + step * (ramp(kf, up, c.inv_dur[up_duration]) - ramp(kf, down, c.inv_dur[3]));
+fn blend(kf: real, phi: real, low: real, step: real, up_duration: u32, up: u32, down: u32) -> real {
+    return low + step * (ramp(kf, phi, up, c.inv_dur[up_duration]) - ramp(kf, phi, down, c.inv_dur[3]));
 }
 
-// MODEL.md §6 at t = kf·dt, kf a whole or half step index.
-fn controls_at(kf: real) -> Controls {
+// MODEL.md §6 at t = (k + φ)·dt, k whole and φ ∈ [0, 1].
+fn controls_at(kf: real, phi: real) -> Controls {
     // exp_ramp(t; t0, d, κ) = (1 − e^(−κ s))/(1 − e^(−κ)), s = ramp; linear where κ = 0.
-    let sr = ramp(kf, 2u, c.inv_dur[1]);
+    let sr = ramp(kf, phi, 2u, c.inv_dur[1]);
     let curved = (1.0 - exp_neg(-c.kappa * sr)) * c.inv_exp_den;
     let rise = select(sr, curved, c.kappa > 0.0);
-    let pressure = c.pressure_max * max(rise - ramp(kf, 7u, c.inv_dur[3]), 0.0);
+    let pressure = c.pressure_max * max(rise - ramp(kf, phi, 7u, c.inv_dur[3]), 0.0);
     // N = max(0, A_p·p − F_ret)·r_e·n.
     let normal = max(c.piston_area * pressure - c.return_force, 0.0) * c.radius_faces;
     return Controls(
-        blend(kf, c.fuel_low, c.fuel_step, 0u, 0u, 5u),
-        blend(kf, c.fuel_low, c.fuel_step, 0u, 1u, 6u),
+        blend(kf, phi, c.fuel_low, c.fuel_step, 0u, 0u, 5u),
+        blend(kf, phi, c.fuel_low, c.fuel_step, 0u, 1u, 6u),
         pressure,
         normal,
-        blend(kf, c.theta_low, c.theta_step, 2u, 3u, 8u),
-        blend(kf, c.theta_low, c.theta_step, 2u, 4u, 9u),
+        blend(kf, phi, c.theta_low, c.theta_step, 2u, 3u, 8u),
+        blend(kf, phi, c.theta_low, c.theta_step, 2u, 4u, 9u),
     );
 }
 
 fn controls(k: u32) -> Controls {
-    return controls_at(real(k));
+    return controls_at(real(k), 0.0);
 }
 
 // The torques on the planetary apart from the clutch.
@@ -196,13 +217,17 @@ struct Planetary {
     t_m2: real,
     t_out: real,
     mast_in: real,
+    omega_r1: real,
     omega_r2: real,
     delta_rate: real,
+    // −(k_o δ + k_o3 δ³) − c_o ω_R1: τ_o before its max(0, ·).
+    owc_raw: real,
     tau_o: real,
     q0: array<real, 2>,
 }
 
-fn planetary(y: array<real, 11>) -> Planetary {
+// In the one-way clutch's regime `owc`.
+fn planetary(y: array<real, 11>, owc: real) -> Planetary {
     let t_in = c.k_in * y[PHI_IN] + c.c_in * (y[OMEGA_E] - y[OMEGA_S]);
     let mast_in = y[OMEGA_C] * c.inv_ip;
     let t_m1 = c.k_m * y[PHI1] + c.c_m * (mast_in - y[OMEGA_M1]);
@@ -211,20 +236,22 @@ fn planetary(y: array<real, 11>) -> Planetary {
     let omega_r1 = c.a1[0] * y[OMEGA_S] + c.a1[1] * y[OMEGA_C];
     let omega_r2 = c.a2[0] * y[OMEGA_S] + c.a2[1] * y[OMEGA_C];
     let delta = y[DELTA];
-    let engaged = delta < 0.0;
-    // δ' = ω_R1 if δ < 0 or ω_R1 < 0, else 0.
-    let delta_rate = select(0.0, omega_r1, engaged || omega_r1 < 0.0);
-    // τ_o = max(0, −(k_o δ + k_o3 δ³) − c_o ω_R1) if δ < 0, else 0.
+    // δ' = ω_R1 unless free; τ_o = −(k_o δ + k_o3 δ³) − c_o ω_R1 where
+    // loaded (≥ 0 there: the regime ends where it reaches 0), else 0.
+    let delta_rate = select(omega_r1, 0.0, owc == OWC_FREE);
     let spring = c.k_o * delta + c.k_o3 * delta * delta * delta;
-    let tau_o = select(0.0, max(-spring - c.c_o * omega_r1, 0.0), engaged);
+    let owc_raw = -spring - c.c_o * omega_r1;
+    let tau_o = select(0.0, owc_raw, owc == OWC_LOADED);
     return Planetary(
         t_in,
         t_m1,
         t_m2,
         t_out,
         mast_in,
+        omega_r1,
         omega_r2,
         delta_rate,
+        owc_raw,
         tau_o,
         array<real, 2>(t_in + c.a1[0] * tau_o, -t_out + c.a1[1] * tau_o),
     );
@@ -254,13 +281,21 @@ struct Eval {
     sg: array<real, 11>,
 }
 
-// MODEL.md §7: the derivatives at (t, y) in mode m, and the signals of §9.
-fn rhs(u: Controls, y: array<real, 11>, mode: real) -> Eval {
+// What a (sub)step holds through its stages: the friction clutch's mode m and
+// the one-way clutch's regime.
+struct Regime {
+    mode: real,
+    owc: real,
+}
+
+// MODEL.md §7: the derivatives at (t, y) in the regimes r, and the signals of §9.
+fn rhs(u: Controls, y: array<real, 11>, r: Regime) -> Eval {
+    let mode = r.mode;
     // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
     let w = y[OMEGA_E] * c.inv_speed_rated;
     let shape = max(c.p1 + c.p2 * w - c.p3 * w * w, 0.0);
     let full = select(0.0, c.torque_rated * shape, w > 0.0);
-    let pl = planetary(y);
+    let pl = planetary(y, r.owc);
     let engine_torque = y[TE1] + y[TE2];
 
     let r1 = rotor(u.theta1, y[OMEGA_M1]);
@@ -351,98 +386,339 @@ fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
     return out;
 }
 
-// One RK4 step k → k+1, then the step-end logic of §8. `u0` holds the controls
-// at t_k; returns those at t_(k+1).
-fn step(k: u32, u0: Controls) -> Controls {
-    let mode = s.mode;
-    let y = s.y;
+// One RK4 (sub)step from fraction φ to `stop` of step k: the end, the
+// derivative and signals at the start, the controls at the end, and the slip
+// energy ∫ μ_d·N·|ω_R2| dt where m ≠ 0 (MODEL.md §9).
+struct Sub {
+    y: array<real, 11>,
+    carry: array<real, 11>,
+    f0: array<real, 11>,
+    sg: array<real, 11>,
+    u1: Controls,
+    energy: real,
+}
 
-    let e1 = rhs(u0, y, mode);
-    sample(k, e1.sg);
-    let f1 = e1.d;
+// μ_d·N·|ω_R2| = |τ_f·ω_R2| while slipping.
+fn slip(sg: array<real, 11>, slipping: bool) -> real {
+    return select(0.0, abs(sg[SIG_FRICTION_TORQUE] * sg[SIG_RING2_SPEED]), slipping);
+}
 
-    let u_half = controls_at(real(k) + 0.5);
-    let u1 = controls(k + 1u);
-    let f2 = rhs(u_half, axpy(y, f1, HALF_H), mode).d;
-    let f3 = rhs(u_half, axpy(y, f2, HALF_H), mode).d;
-    let f4 = rhs(u1, axpy(y, f3, H), mode).d;
-    // y ← y + dt/6·(f1 + 2f2 + 2f3 + f4), summed with compensation. WGSL
+fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls) -> Sub {
+    let span_ = stop - phi;
+    let h = span_ * H;
+    let half = 0.5 * h;
+    let sixth = (1.0 / 6.0) * h;
+    let slipping = r.mode != 0.0;
+
+    let e1 = rhs(u0, y, r);
+    let u_half = controls_at(kf, phi + 0.5 * span_);
+    let u1 = controls_at(kf, stop);
+    let e2 = rhs(u_half, axpy(y, e1.d, half), r);
+    let e3 = rhs(u_half, axpy(y, e2.d, half), r);
+    let e4 = rhs(u1, axpy(y, e3.d, h), r);
+    // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation. WGSL
     // cannot mark an operation precise, and Vulkan compilers may simplify
     // (y + inc) − y to inc (Mesa's does), which zeroes the carry; y·one, with
     // `one` = 1 unknown to the compiler, blocks that and changes no bit.
     let one = real(bitcast<f32>(span.one));
-    var yn = y;
-    var carry = s.carry;
+    var out: Sub;
     for (var i = 0u; i < N; i++) {
-        let inc = SIXTH_H * (f1[i] + 2.0 * (f2[i] + f3[i]) + f4[i]) + carry[i];
-        yn[i] = y[i] + inc;
-        carry[i] = inc - (yn[i] - y[i] * one);
+        let inc = sixth * (e1.d[i] + 2.0 * (e2.d[i] + e3.d[i]) + e4.d[i]) + carry_in[i];
+        out.y[i] = y[i] + inc;
+        out.carry[i] = inc - (out.y[i] - y[i] * one);
     }
+    out.f0 = e1.d;
+    out.sg = e1.sg;
+    out.u1 = u1;
+    out.energy = sixth * (slip(e1.sg, slipping) + 2.0 * (slip(e2.sg, slipping) + slip(e3.sg, slipping)) + slip(e4.sg, slipping));
+    return out;
+}
 
-    // clutch_energy: μ_d·N(t_k)·|ω_R2(t_k)|·dt over steps in the window with m ≠ 0.
-    let slip_power = select(0.0, c.mu_d * u0.normal * abs(e1.sg[SIG_RING2_SPEED]) * H, mode != 0.0);
+// The guards of the regimes r at state y where the capacity is N: positive
+// inside, ≤ 0 (the stuck clutch's: < 0) where the regime ends (the CPU twin's
+// GUARDS). 0: friction clutch, m·ω_R2 slipping, μ_s·N − |λ| stuck; 1: one-way
+// clutch, its torque loaded, −δ separating, ω_R1 free; 2: minus its torque
+// separating (reload), else none.
+fn guards(r: Regime, y: array<real, 11>, normal: real) -> array<real, 3> {
+    let pl = planetary(y, r.owc);
+    let hold = c.mu_s * normal - abs(lambda_of(pl.q0));
+    let loaded = r.owc == OWC_LOADED;
+    let separating = r.owc == OWC_SEPARATING;
+    let owc = select(select(pl.omega_r1, -y[DELTA], separating), pl.owc_raw, loaded);
+    return array<real, 3>(
+        select(r.mode * pl.omega_r2, hold, r.mode == 0.0),
+        owc,
+        select(real(1.0), -pl.owc_raw, separating),
+    );
+}
+
+fn ended(g: real, strict: bool) -> bool {
+    return (strict && g < 0.0) || (!strict && g <= 0.0);
+}
+
+fn strict_of(r: Regime, i: u32) -> bool {
+    return i == 0u && r.mode == 0.0;
+}
+
+// Which guards a pass crossed: those past their threshold at its end.
+fn crossed(r: Regime, g1: array<real, 3>) -> array<bool, 3> {
+    return array<bool, 3>(ended(g1[0], strict_of(r, 0u)), ended(g1[1], false), ended(g1[2], false));
+}
+
+// The slip energy of a (sub)step of step k.
+fn add_energy(k: u32, energy: real) {
     for (var w = 0u; w < 2u; w++) {
         let kw = window(w);
         if k >= kw.x && k < kw.y {
-            s.clutch_energy[w] += slip_power;
+            s.clutch_energy[w] += energy;
         }
     }
+}
 
-    // §8, in order: clamp δ, the clutch rules, the finiteness check.
-    let delta_old = y[DELTA];
-    let clamped = yn[DELTA] > 0.0;
-    yn[DELTA] = min(yn[DELTA], 0.0);
-    carry[DELTA] = select(carry[DELTA], 0.0, clamped);
-    let omega_r2 = c.a2[0] * yn[OMEGA_S] + c.a2[1] * yn[OMEGA_C];
-    let slipping = mode != 0.0;
-    let reached = slipping && mode * omega_r2 <= 0.0;
-    // The inelastic lock: ω ← ω − M⁻¹a2·(a2·ω)/(a2ᵀM⁻¹a2), tried where R2 reached zero.
-    let jump = omega_r2 * c.inv_a2_minv_a2;
-    var ye = yn;
-    ye[OMEGA_S] = select(yn[OMEGA_S], yn[OMEGA_S] - c.minv_a2[0] * jump, reached);
-    ye[OMEGA_C] = select(yn[OMEGA_C], yn[OMEGA_C] - c.minv_a2[1] * jump, reached);
-    let lambda = lambda_of(planetary(ye).q0);
-    let capacity = c.mu_s * u1.normal;
-    let holds = abs(lambda) <= capacity;
-    let lock = reached && u1.normal > 0.0 && holds;
-    let flip = reached && !lock;
-    let unlock = !slipping && !holds;
-    let sign_lambda = select(real(-1.0), real(1.0), lambda > 0.0);
-    var new_mode = select(mode, 0.0, lock);
-    new_mode = select(new_mode, -mode, flip);
-    new_mode = select(new_mode, -sign_lambda, unlock);
-    yn[OMEGA_S] = select(yn[OMEGA_S], ye[OMEGA_S], lock);
-    yn[OMEGA_C] = select(yn[OMEGA_C], ye[OMEGA_C], lock);
-    carry[OMEGA_S] = select(carry[OMEGA_S], 0.0, lock);
-    carry[OMEGA_C] = select(carry[OMEGA_C], 0.0, lock);
-
+fn check_finite(y: array<real, 11>) {
     var finite = true;
     for (var i = 0u; i < N; i++) {
-        finite = finite && is_finite(yn[i]);
+        finite = finite && is_finite(y[i]);
     }
     if !finite {
         s.non_finite = 1.0;
     }
+}
 
-    // Event metrics: the first step-end index k+1 in each window.
-    let engage = delta_old == 0.0 && yn[DELTA] < 0.0;
-    let release = delta_old < 0.0 && yn[DELTA] == 0.0;
-    let happened = array<bool, 4>(lock, unlock, engage, release);
+// The cubic Hermite interpolant of a (sub)step of length h (the CPU twin's `dense`).
+fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: array<real, 11>, h: real, theta: real) -> array<real, 11> {
+    let tm1 = theta - 1.0;
+    let bump = theta * tm1;
+    var out: array<real, 11>;
+    for (var i = 0u; i < N; i++) {
+        let diff = y1[i] - y0[i];
+        out[i] = y0[i] + theta * diff
+            + bump * ((1.0 - 2.0 * theta) * diff + tm1 * h * f0[i] + theta * h * f1[i]);
+    }
+    return out;
+}
+
+// Guard i of a pass at θ on its dense output.
+fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, sub: Sub, f1: array<real, 11>, theta: real) -> real {
+    let h = (stop - phi) * H;
+    let yt = dense(y0, sub.f0, sub.y, f1, h, theta);
+    let ut = controls_at(kf, phi + theta * (stop - phi));
+    return guards(r, yt, ut.normal)[i];
+}
+
+// The root θ ∈ [0, 1] of guard i over a pass by Illinois iterations and a
+// last step past the root (the CPU twin's `illinois`): the earliest point
+// known past the threshold.
+fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, sub: Sub, f1: array<real, 11>, g_start: real, g_end: real) -> real {
+    let strict = strict_of(r, i);
+    var a: real = 0.0;
+    var b: real = 1.0;
+    var ga = g_start;
+    var gb = g_end;
+    var side: real = 0.0;
+    for (var it = 0u; it < LOCATE_ITERATIONS; it++) {
+        let denom = ga - gb;
+        let secant = a + ga * (b - a) / denom;
+        let x = select(0.5 * (a + b), min(max(secant, a), b), denom > 0.0);
+        let gx = guard_at(i, r, kf, phi, stop, y0, sub, f1, x);
+        let past = ended(gx, strict);
+        ga = select(ga, 0.5 * ga, past && side < 0.0);
+        gb = select(gb, 0.5 * gb, !past && side > 0.0);
+        b = select(b, x, past);
+        gb = select(gb, gx, past);
+        a = select(x, a, past);
+        ga = select(gx, ga, past);
+        side = select(real(1.0), real(-1.0), past);
+    }
+    // One step from a by twice the secant's correction (see the twin).
+    let denom = ga - gb;
+    let step = select(0.0, 2.0 * ga * (b - a) / denom, denom > 0.0);
+    let x = min(max(a + step, a), b);
+    let gx = guard_at(i, r, kf, phi, stop, y0, sub, f1, x);
+    // A strict guard that evaluates to exactly 0 at a is at its root.
+    return select(select(b, a, ga == 0.0), x, ended(gx, strict));
+}
+
+// Whether (k + φ)·dt, φ ∈ [0, 1], lies in the window of samples kw.x..=kw.y.
+fn in_window(k: u32, kw: vec2<u32>, phi: real) -> bool {
+    let after = k >= kw.x || (k + 1u == kw.x && phi >= 1.0);
+    let before = k < kw.y || (k == kw.y && phi <= 0.0);
+    return after && before;
+}
+
+// Event metrics: the first located time (k + φ)·dt in each window.
+fn record(k: u32, happened: array<bool, 4>, at: real) {
     for (var w = 0u; w < 2u; w++) {
         let kw = window(w);
-        if k + 1u < kw.x || k + 1u > kw.y {
-            continue;
-        }
         for (var ev = 0u; ev < 4u; ev++) {
             let cur = s.events[w * 4u + ev];
-            s.events[w * 4u + ev] = select(cur, real(k + 1u), happened[ev] && cur == UNSET);
+            if happened[ev] && in_window(k, kw, at) && cur == UNSET {
+                s.events[w * 4u + ev] = real(k);
+                s.event_frac[w * 4u + ev] = at;
+            }
         }
     }
+}
 
+// The end of a pass at fraction `at` of step k (the CPU twin's `switch`): §8
+// in order (clamp δ, the switches that fired, the finiteness check), then the
+// event metrics.
+fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
+    let mode = r.mode;
+    // The one-way clutch: separate, release (onto δ = 0), engage, reload.
+    let separate = fired[1] && r.owc == OWC_LOADED;
+    let release = fired[1] && r.owc == OWC_SEPARATING;
+    let engage = fired[1] && r.owc == OWC_FREE;
+    let reload = fired[2] && r.owc == OWC_SEPARATING && !release;
+    var owc = select(r.owc, OWC_SEPARATING, separate);
+    owc = select(owc, OWC_FREE, release);
+    owc = select(owc, OWC_LOADED, engage || reload);
+
+    var yn = end.y;
+    var carry = end.carry;
+    // Clamp δ ← min(δ, 0); a release lands on δ = 0.
+    let to_zero = yn[DELTA] > 0.0 || release;
+    yn[DELTA] = select(yn[DELTA], 0.0, to_zero);
+    carry[DELTA] = select(carry[DELTA], 0.0, to_zero);
+
+    let slipping = mode != 0.0;
+    let reached = fired[0] && slipping;
+    let unlock = fired[0] && !slipping;
+    // The inelastic lock: ω ← ω − M⁻¹a2·(a2·ω)/(a2ᵀM⁻¹a2), tried where R2
+    // reached zero; at an unlock it removes what rounding left of ω_R2.
+    let project = reached || unlock;
+    let omega_r2 = c.a2[0] * yn[OMEGA_S] + c.a2[1] * yn[OMEGA_C];
+    let jump = omega_r2 * c.inv_a2_minv_a2;
+    var ye = yn;
+    ye[OMEGA_S] = select(yn[OMEGA_S], yn[OMEGA_S] - c.minv_a2[0] * jump, project);
+    ye[OMEGA_C] = select(yn[OMEGA_C], yn[OMEGA_C] - c.minv_a2[1] * jump, project);
+    let lambda = lambda_of(planetary(ye, owc).q0);
+    let normal = end.u1.normal;
+    let holds = abs(lambda) <= c.mu_s * normal;
+    let lock = reached && normal > 0.0 && holds;
+    let flip = reached && !lock;
+    let sign_lambda = select(real(-1.0), real(1.0), lambda > 0.0);
+    var new_mode = select(mode, 0.0, lock);
+    new_mode = select(new_mode, -mode, flip);
+    new_mode = select(new_mode, -sign_lambda, unlock);
+    let keep = lock || unlock;
+    yn[OMEGA_S] = select(yn[OMEGA_S], ye[OMEGA_S], keep);
+    yn[OMEGA_C] = select(yn[OMEGA_C], ye[OMEGA_C], keep);
+    carry[OMEGA_S] = select(carry[OMEGA_S], 0.0, keep);
+    carry[OMEGA_C] = select(carry[OMEGA_C], 0.0, keep);
+    check_finite(yn);
+
+    record(k, array<bool, 4>(lock, unlock, engage, release), at);
     s.y = yn;
     s.carry = carry;
     s.mode = new_mode;
-    return u1;
+    s.owc = owc;
+}
+
+// Moves on to the run's next schedule kink (the list ends in a sentinel).
+fn next_kinks() {
+    let i = min(u32(s.kink) + 1u, KINKS - 1u);
+    s.kink = real(i);
+    next_kink = consts[run].kink_step[i];
+    next_kink_frac = consts[run].kink_frac[i];
+}
+
+// The passes of a step in which this run switches or reaches a kink (the CPU
+// twin's `passes`); `first` is the first pass, already taken. Returns the
+// controls at t_(k+1).
+fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
+    let kf = real(k);
+    var phi: real = 0.0;
+    var u = u0;
+    for (var pass_ix = 0u; pass_ix < PASSES; pass_ix++) {
+        if phi >= 1.0 {
+            break;
+        }
+        let last = pass_ix == PASSES - 1u;
+        let r = Regime(s.mode, s.owc);
+        let y = s.y;
+        let kink_here = next_kink == kf && !last;
+        let stop = select(real(1.0), next_kink_frac, kink_here);
+        var sub: Sub;
+        if pass_ix == 0u {
+            sub = first;
+        } else {
+            sub = rk4(kf, phi, stop, y, s.carry, r, u);
+        }
+        let g0 = guards(r, y, u.normal);
+        let g1 = guards(r, sub.y, sub.u1.normal);
+        var cr = crossed(r, g1);
+        // A slip that starts inside ω_R2's rounding band is a reversal only
+        // once it leaves it (the CPU twin's `noise`).
+        let noise = (4.0 * EPSILON) * (abs(c.a2[0] * y[OMEGA_S]) + abs(c.a2[1] * y[OMEGA_C]));
+        cr[0] = cr[0] && (strict_of(r, 0u) || g0[0] > 0.0 || g1[0] < -noise);
+
+        // The pass ends at the earliest located crossing, on its dense
+        // output; on the last pass, at its end with every crossing applied.
+        var end = sub;
+        var at = stop;
+        var fired = array<bool, 3>(false, false, false);
+        if last {
+            fired = cr;
+        } else if cr[0] || cr[1] || cr[2] {
+            let f1 = rhs(sub.u1, sub.y, r).d;
+            var theta = array<real, 3>(2.0, 2.0, 2.0);
+            for (var i = 0u; i < GUARDS; i++) {
+                if cr[i] {
+                    // A guard that did not start inside switches at the pass start.
+                    if ended(g0[i], strict_of(r, i)) {
+                        theta[i] = 0.0;
+                    } else {
+                        theta[i] = illinois(i, r, kf, phi, stop, y, sub, f1, g0[i], g1[i]);
+                    }
+                }
+            }
+            let earliest = min(min(theta[0], theta[1]), theta[2]);
+            for (var i = 0u; i < GUARDS; i++) {
+                fired[i] = theta[i] == earliest;
+            }
+            let at_event = phi + earliest * (stop - phi);
+            end = rk4(kf, phi, at_event, y, s.carry, r, u);
+            at = at_event;
+        }
+        add_energy(k, end.energy);
+        switch_at(k, r, at, end, fired);
+        if kink_here && at >= stop {
+            next_kinks();
+        }
+        u = end.u1;
+        phi = at;
+    }
+    // Kinks of this step left over when the passes ran out.
+    while next_kink <= kf {
+        next_kinks();
+    }
+    return u;
+}
+
+// One RK4 step k → k+1 with the switches of §8 located inside it (the CPU
+// twin's `step`). `u0` holds the controls at t_k; returns those at t_(k+1).
+fn step(k: u32, u0: Controls) -> Controls {
+    let kf = real(k);
+    let r = Regime(s.mode, s.owc);
+    let y = s.y;
+
+    // The first pass, to the run's kink in this step or the step end.
+    let kink_here = next_kink == kf;
+    let stop = select(real(1.0), next_kink_frac, kink_here);
+    let sub = rk4(kf, 0.0, stop, y, s.carry, r, u0);
+    sample(k, sub.sg);
+    let g1 = guards(r, sub.y, sub.u1.normal);
+    let cr = crossed(r, g1);
+    if !(kink_here || cr[0] || cr[1] || cr[2]) {
+        // No switch and no kink: the step as it stands.
+        add_energy(k, sub.energy);
+        check_finite(sub.y);
+        s.y = sub.y;
+        s.carry = sub.carry;
+        return sub.u1;
+    }
+    return passes(k, u0, sub);
 }
 
 @compute @workgroup_size(64)
@@ -451,15 +727,18 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
     if r >= span.runs {
         return;
     }
+    run = r;
     c = consts[r];
     s = states[r];
+    next_kink = c.kink_step[u32(s.kink)];
+    next_kink_frac = c.kink_frac[u32(s.kink)];
     var u = controls(span.k0);
     for (var k = span.k0; k < span.k1; k++) {
         u = step(k, u);
     }
     if span.k1 == STEPS {
         // The sample at t_end, which no step takes.
-        let e = rhs(controls(STEPS), s.y, s.mode);
+        let e = rhs(controls(STEPS), s.y, Regime(s.mode, s.owc));
         sample(STEPS, e.sg);
     }
     states[r] = s;

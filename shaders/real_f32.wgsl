@@ -3,6 +3,9 @@
 
 alias real = f32;
 
+// Machine epsilon: the CPU twin's `Element::EPSILON`.
+const EPSILON: real = 1.1920928955078125e-7;
+
 // e^r on |r| ≤ ln2/2 and the split ln 2, as the CPU twin's `Element::exp`.
 const EXP_LO: real = -87.0;
 const LN2_HI: real = 0.69314575;

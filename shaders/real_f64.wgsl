@@ -4,6 +4,9 @@
 
 alias real = f64;
 
+// Machine epsilon: the CPU twin's `Element::EPSILON`.
+const EPSILON: real = 2.220446049250313e-16;
+
 // e^r on |r| ≤ ln2/2 and the split ln 2, as the CPU twin's `Element::exp`.
 const EXP_LO: real = -708.0;
 const LN2_HI: real = 6.931471803691238e-1;

@@ -18,3 +18,4 @@ pub mod sensitivity;
 pub mod suggest;
 pub mod sweep;
 pub mod validate;
+pub mod workprecision;

@@ -95,6 +95,13 @@ pub enum Response {
 }
 
 impl Response {
+    /// The window (index into [`WINDOWS`]) the response belongs to.
+    pub fn window(self) -> usize {
+        match self {
+            Response::Signal { window, .. } | Response::Event { window, .. } => window,
+        }
+    }
+
     pub fn name(self) -> String {
         match self {
             Response::Signal {
@@ -231,7 +238,7 @@ pub struct WindowSummary {
 
 /// An event the lockstep twins have not seen yet; a step index otherwise.
 /// The same marker in the CPU twin and the WGSL kernel (`UNSET`, checked by
-/// tests/gpu.rs), which never relies on NaN.
+/// tests/it/gpu.rs), which never relies on NaN.
 pub const UNSET: f64 = -1.0;
 /// `mode_at_up_end` and `delta_at_down_end` before their sample: neither a
 /// mode (−1, 0, 1) nor a δ (≤ 0). The kernel's `NOT_SAMPLED`.
@@ -242,8 +249,10 @@ pub const NOT_SAMPLED: f64 = 2.0;
 #[derive(Clone, Copy, Debug)]
 pub struct Lockstepped {
     pub signals: [[SignalSummary; sig::N]; 2],
-    /// Per window: lock, unlock, engage, release as step indices, or [`UNSET`].
+    /// Per window: lock, unlock, engage, release at (k + φ)·dt, as the step
+    /// indices k, or [`UNSET`], and the fractions φ ∈ [0, 1].
     pub events: [[f64; 4]; 2],
+    pub event_frac: [[f64; 4]; 2],
     pub clutch_energy: [f64; 2],
     pub mode_at_up_end: f64,
     pub delta_at_down_end: f64,
@@ -252,12 +261,15 @@ pub struct Lockstepped {
 }
 
 impl Lockstepped {
-    /// The run's outcome: event step indices to times t_k = k·dt, the end
-    /// samples to the lock and engagement flags of §10.
+    /// The run's outcome: events at (k + φ)·dt to times, the end samples to
+    /// the lock and engagement flags of §10.
     pub fn outcome(&self, dt: f64, precision: Precision) -> Outcome {
         let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
             signals: self.signals[w],
-            events: self.events[w].map(|k| (k != UNSET).then(|| grid_time(k as usize, dt))),
+            events: std::array::from_fn(|e| {
+                let k = self.events[w][e];
+                (k != UNSET).then(|| grid_time(k as usize, dt) + self.event_frac[w][e] * dt)
+            }),
             clutch_energy: self.clutch_energy[w],
         });
         let sampled = |x: f64| x != NOT_SAMPLED;

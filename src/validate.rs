@@ -88,6 +88,18 @@ pub fn validate(
             reference: b.status,
         })
         .collect();
+    // Per run: how far its switches moved against the reference, and the
+    // signals' rate bounds (the f32 budget's effect 3).
+    let moves: Vec<(budget::Shift, [f64; crate::model::rhs::sig::N])> = models
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            (
+                budget::shifts(m, &got[k], &want[k], false),
+                budget::rate_bounds(m, &want[k]),
+            )
+        })
+        .collect();
     let responses = plan
         .responses
         .iter()
@@ -111,7 +123,10 @@ pub fn validate(
                         if y != 0.0 {
                             c.max_rel = c.max_rel.max(d / y.abs());
                         }
-                        let ratio = d / budget::reference_tolerance(m, r, y, backend.precision());
+                        let (shift, rates) = &moves[k];
+                        let by = budget::moved(m, r, rates, shift);
+                        let tol = budget::reference_tolerance(m, r, y, backend.precision(), by);
+                        let ratio = d / tol;
                         if ratio > c.worst_ratio {
                             c.worst_ratio = ratio;
                             c.worst_run = runs[k];

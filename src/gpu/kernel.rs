@@ -188,8 +188,6 @@ impl Kernel {
             ("DOWN_K0", down0 as f64),
             ("DOWN_K1", down1 as f64),
             ("H", dt),
-            ("HALF_H", 0.5 * dt),
-            ("SIXTH_H", dt / 6.0),
             ("INV_DT", 1.0 / dt),
         ];
         let p = self

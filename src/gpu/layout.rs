@@ -1,12 +1,13 @@
 //! The buffers the host shares with `shaders/drivetrain.wgsl`: each run's
 //! constants ([`RunConsts`]) and state with accumulators ([`RunState`]), flat
 //! `#[repr(C)]` structs of one float type, and the per-dispatch [`Span`]. The
-//! test `tests/gpu.rs::wgsl_layouts_match` parses the shader with naga and
+//! test `tests/it/gpu.rs::wgsl_layouts_match` parses the shader with naga and
 //! checks every member's name and offset against these.
 
 use bytemuck::{Pod, Zeroable};
 
 use crate::integrate::consts::{Arr, RunConsts, flat_struct};
+use crate::integrate::lockstep::OWC_LOADED;
 use crate::metrics::{Lockstepped, NOT_SAMPLED, Outcome, Precision, SignalSummary, UNSET};
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
@@ -15,12 +16,16 @@ flat_struct! {
     /// One run's integrator state and the accumulators of MODEL.md §9–§10, as
     /// the kernel keeps them. Window w's entry of signal i is at w·11 + i;
     /// events at w·4 + (lock, unlock, engage, release), −1 while unset (a step
-    /// index otherwise); the end values are [`NOT_SAMPLED`] until sampled; the
-    /// flags are 0 or 1.
+    /// index otherwise, with its fraction in `event_frac`); the end values are
+    /// [`NOT_SAMPLED`] until sampled; the flags are 0 or 1. `owc` is the
+    /// one-way clutch's regime (`lockstep::OWC_*`), `kink` the index of the
+    /// run's next schedule kink in its constants.
     pub struct RunState<T> {
         pub y: Arr<T, 11>,
         pub carry: Arr<T, 11>,
         pub mode: T,
+        pub owc: T,
+        pub kink: T,
         pub first: Arr<T, 22>,
         pub last: Arr<T, 22>,
         pub max: Arr<T, 22>,
@@ -28,6 +33,7 @@ flat_struct! {
         pub rate: Arr<T, 22>,
         pub prev: Arr<T, 11>,
         pub events: Arr<T, 8>,
+        pub event_frac: Arr<T, 8>,
         pub clutch_energy: Arr<T, 2>,
         pub mode_at_up_end: T,
         pub delta_at_down_end: T,
@@ -59,13 +65,14 @@ const _: () = {
     assert!(offset_of!(Span, one) == 12);
     assert!(ONE == 1.0f32.to_bits());
     assert!(size_of::<Span>() == 16);
-    assert!(RunState::<u32>::LEN == 158);
+    assert!(RunState::<u32>::LEN == 168);
     assert!(offset_of!(RunState<f32>, mode) == 4 * 22);
-    assert!(offset_of!(RunState<f32>, overspeed) == 4 * 157);
-    assert!(RunConsts::<u32>::LEN == 70);
+    assert!(offset_of!(RunState<f32>, overspeed) == 4 * 167);
+    assert!(RunConsts::<u32>::LEN == 118);
     assert!(offset_of!(RunConsts<f32>, a1) == 4 * 20);
     assert!(offset_of!(RunConsts<f32>, inv_exp_den) == 4 * 69);
-    assert!(size_of::<RunConsts<f64>>() == 8 * 70);
+    assert!(offset_of!(RunConsts<f32>, kink_step) == 4 * 70);
+    assert!(size_of::<RunConsts<f64>>() == 8 * 118);
 };
 
 /// The initial state of a run (MODEL.md §5): at rest in the low gear, m = −1,
@@ -75,6 +82,7 @@ pub fn initial_state(m: &Model) -> RunState<f64> {
     RunState {
         y: Arr(std::array::from_fn(|i| y0[i])),
         mode: -1.0,
+        owc: OWC_LOADED,
         events: Arr([UNSET; 8]),
         mode_at_up_end: NOT_SAMPLED,
         delta_at_down_end: NOT_SAMPLED,
@@ -135,6 +143,7 @@ pub fn outcome<E: DeviceFloat>(bytes: &[u8], dt: f64, precision: Precision) -> O
             })
         }),
         events: std::array::from_fn(|w| std::array::from_fn(|e| s.events[w * 4 + e])),
+        event_frac: std::array::from_fn(|w| std::array::from_fn(|e| s.event_frac[w * 4 + e])),
         clutch_energy: [s.clutch_energy[0], s.clutch_energy[1]],
         mode_at_up_end: s.mode_at_up_end,
         delta_at_down_end: s.delta_at_down_end,

@@ -15,34 +15,27 @@
 //!    grow but add up like a random walk over the steps: √N·u ≈ 1.5e-5 relative
 //!    for N = 6e4. We allow 1e-4 relative, a factor ~7 for the amplification
 //!    through the lightly damped shaft and mast modes (ζ ≈ 0.1).
-//! 3. A mode switch decided at a step end happens on the same step in both
-//!    precisions unless the switching quantity passes its threshold within
-//!    effects 1–2 of a grid time; then the two runs switch one step apart.
-//!    That is not rare: the one-way clutch engages when ω_R1 = a1·(ω_S, ω_C)
-//!    crosses zero, a difference of two ~440 rad/s terms good to ~3e-5 rad/s in
-//!    f32, and where ω_R1 decelerates slowly the crossing is uncertain by a
-//!    whole step (a few runs in a hundred). Event times are allowed one step,
-//!    dt. A one-step shift of a switch is the same perturbation as the lockstep
-//!    integrator's own event lateness (0 to dt, MODEL.md §8), which the
-//!    convergence checks bound against the reference at 1 % for overshoots and
-//!    peak-to-peaks; so in a window where (or after which) an event moved by a
-//!    step, those responses get that 1 % more, and peak rates, whose difference
-//!    quotient can straddle the switch, 2 %.
-//!
-//! Open item: [`check`] detects a shifted switch only through the first-event
-//! times it can see (lock, unlock, engage, release). Of 256 random points of
-//! the seed's ranges one (seed 7, run 186) misses the tight budget on the
-//! down-window input and output torque overshoots by 1.3× (3e-4 relative) with
-//! identical first-event times, and of 128 random points of the downshift grid
-//! one more (1.6×, 6.5e-4). Traced sample by sample, that run switches at the
-//! same steps in both precisions; what differs is the one-way clutch's
-//! penetration at its first engaged sample (31.36 against 30.97 N·m of τ_o):
-//! the engagement moved by a fraction of a step inside the same step, because
-//! ω_R1 = a1·(ω_S, ω_C), a difference of two ~440 rad/s terms, is good to only
-//! ~3e-5 rad/s in f32 and crosses zero slowly there. That is effect 3 below a
-//! whole step, invisible in the event times; such runs stay within the
-//! shifted-switch allowance ([`check_with`]). Bounding the sub-step shift from
-//! the run itself (ω̇_R1 at the crossing) would make this exact.
+//! 3. Every switch is located inside its step (MODEL.md §8), at the root of
+//!    its guard on the step's dense output. The f32 run locates it where the
+//!    f32 guard crosses zero: t* + δ with δ ≈ ε_g/|ġ|, ε_g the guard's rounding
+//!    (ω_R1 = a1·(ω_S, ω_C) is a difference of two ~440 rad/s terms, good to
+//!    ~3e-5 rad/s) and ġ its slope at the crossing. The first event of each
+//!    kind in a window is a response, so δ is seen: it is the difference of
+//!    the two event times (no longer hidden inside a step: before location
+//!    an engagement moved within one step changed τ_o's first engaged sample
+//!    with identical event times). A switch moved by δ moves a jump of the
+//!    state's derivative by δ, so what follows it in the window (and in later
+//!    windows) moves by δ in time: a sample of a signal y by at most |ẏ|·δ.
+//!    An overshoot or peak-to-peak combines two extremes, so it may move
+//!    2·|ẏ|·δ; a peak rate differences two samples over dt, 2·|ẏ|·δ/dt; the
+//!    clutch energy by the slip power over δ. |ẏ| is bounded by the signal's
+//!    own peak rate in the f64 run (for τ_f and ω_R2, which have no peak rate,
+//!    through λ's and the planetary's coefficients: `rate_bounds`). Where a
+//!    lock or unlock moved across a sample time, the friction torque, which
+//!    jumps there, has that sample on the other side of its jump: its
+//!    extremes may move by the jump, at most (μ_s + μ_d)·N_max. Event
+//!    times themselves are allowed one step: a crossing so slow that
+//!    ε_g/|ġ| exceeds dt is the one case this budget leaves open.
 
 use crate::metrics::{EventMetric, Metric, Outcome, Response, WINDOWS, catalogue};
 use crate::model::Model;
@@ -84,38 +77,142 @@ pub fn condition_scales(m: &Model) -> [f64; sig::N] {
     c
 }
 
-/// Extra relative allowance after a one-step event shift (effect 3).
-const SHIFTED: f64 = 1e-2;
-const SHIFTED_RATE: f64 = 2e-2;
+/// Bounds on |ẏ| of every signal from an f64 outcome: each signal's largest
+/// peak rate over both windows; for the friction torque (λ while stuck) and
+/// ring R2's speed, which jump at lock and unlock and have no peak rate,
+/// λ̇ through λ = −(a2ᵀM⁻¹Q0)/(a2ᵀM⁻¹a2) from the rates of T_in, T_out and
+/// τ_o, and ω̇_R2 = a2ᵀM⁻¹(Q0 + a2·τ_f) from the torques' condition scales.
+pub fn rate_bounds(m: &Model, high: &Outcome) -> [f64; sig::N] {
+    let d = &m.derived;
+    let cat = catalogue();
+    let mut rate = [0.0f64; sig::N];
+    for (r, v) in cat.iter().zip(&high.responses) {
+        if let (
+            Response::Signal {
+                signal,
+                metric: Metric::PeakRate,
+                ..
+            },
+            Some(v),
+        ) = (*r, v)
+        {
+            rate[signal] = rate[signal].max(v.abs());
+        }
+    }
+    let (a1, a2, minv_a2) = (d.a1.abs(), d.a2.abs(), d.minv_a2.abs());
+    let r_o = rate[sig::OWC_TORQUE];
+    rate[sig::FRICTION_TORQUE] = (minv_a2.x * (rate[sig::INPUT_TORQUE] + a1.x * r_o)
+        + minv_a2.y * (rate[sig::OUTPUT_TORQUE] + a1.y * r_o))
+        / d.a2_minv_a2;
+    let c = condition_scales(m);
+    let q0x = c[sig::INPUT_TORQUE] + a1.x * c[sig::OWC_TORQUE];
+    let q0y = c[sig::OUTPUT_TORQUE] + a1.y * c[sig::OWC_TORQUE];
+    let gx = q0x + a2.x * c[sig::FRICTION_TORQUE];
+    let gy = q0y + a2.y * c[sig::FRICTION_TORQUE];
+    let mi = d.mass_inv;
+    rate[sig::RING2_SPEED] = a2.x * (mi.x_axis.x.abs() * gx + mi.y_axis.x.abs() * gy)
+        + a2.y * (mi.y_axis.x.abs() * gx + mi.y_axis.y.abs() * gy);
+    rate
+}
 
-/// The largest |f32 − f64| allowed for `response` whose f64 value is `value`;
-/// `shifted`: an event in this window or an earlier one fired a step apart.
-pub fn f32_tolerance(m: &Model, response: Response, value: f64, shifted: bool) -> f64 {
+/// How far the located switches moved between two outcomes of one run, per
+/// window (this window's events and earlier windows'): the largest shift of an
+/// event time, s, and whether a shift crossed a sample time (then the friction
+/// torque, which jumps at lock and unlock, has one sample on the other side of
+/// its jump).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shift {
+    pub by: [f64; 2],
+    pub across_sample: [bool; 2],
+}
+
+/// How far switches moved by `shift` can move `response` (effect 3), with the
+/// signals' rate bounds `rates` ([`rate_bounds`]). Where a lock or unlock moved
+/// across a sample, the friction torque's extremes may also move by its jump
+/// there, at most (μ_s + μ_d)·N_max (|λ| ≤ μ_s·N on one side, μ_d·N on the other).
+pub fn moved(m: &Model, response: Response, rates: &[f64; sig::N], shift: &Shift) -> f64 {
+    let w = response.window();
+    let by = shift.by[w];
+    let p = &m.params;
+    let n_max = crate::model::schedule::normal_capacity(p, p.pressure_max);
+    match response {
+        Response::Signal { signal, metric, .. } => {
+            let jump = if signal == sig::FRICTION_TORQUE && shift.across_sample[w] {
+                (p.mu_static + p.mu_dynamic) * n_max
+            } else {
+                0.0
+            };
+            match metric {
+                Metric::Overshoot | Metric::PeakToPeak => 2.0 * (rates[signal] * by + jump),
+                Metric::PeakRate => 2.0 * rates[signal] * by / p.dt,
+            }
+        }
+        Response::Event {
+            event: EventMetric::ClutchEnergy,
+            ..
+        } => p.mu_dynamic * n_max * condition_scales(m)[sig::RING2_SPEED] * by,
+        Response::Event { .. } => 0.0,
+    }
+}
+
+/// The largest |f32 − f64| allowed for `response` whose f64 value is `value`,
+/// where located switches moved the response by up to `moved` ([`moved`]).
+pub fn f32_tolerance(m: &Model, response: Response, value: f64, moved: f64) -> f64 {
     let dt = m.params.dt;
     match response {
         Response::Signal { signal, metric, .. } => {
             let sample = SAMPLE_ULPS * U32 * condition_scales(m)[signal];
-            let (floor, shift) = match metric {
-                Metric::Overshoot | Metric::PeakToPeak => (2.0 * sample, SHIFTED),
-                Metric::PeakRate => (2.0 * sample / dt, SHIFTED_RATE),
+            let floor = match metric {
+                Metric::Overshoot | Metric::PeakToPeak => 2.0 * sample,
+                Metric::PeakRate => 2.0 * sample / dt,
             };
-            floor + (DRIFT + if shifted { shift } else { 0.0 }) * value.abs()
+            floor + DRIFT * value.abs() + moved
         }
         Response::Event {
             event: EventMetric::ClutchEnergy,
             ..
         } => {
-            // A sum of μ_d·N·|ω_R2|·dt: each term good to effect 1 on ω_R2, the sum to effect 2.
+            // A quadrature of μ_d·N·|ω_R2| over the steps: each step's share
+            // good to effect 1 on ω_R2, the sum to effect 2.
             let c = condition_scales(m);
             let n_max = crate::model::schedule::normal_capacity(&m.params, m.params.pressure_max);
             let per_step =
                 m.params.mu_dynamic * n_max * SAMPLE_ULPS * U32 * c[sig::RING2_SPEED] * dt;
-            let shift = if shifted { SHIFTED } else { 0.0 };
-            per_step * m.params.steps() as f64 + (DRIFT + shift) * value.abs()
+            per_step * m.params.steps() as f64 + DRIFT * value.abs() + moved
         }
         // Event times: one step (effect 3).
         Response::Event { .. } => dt * (1.0 + 1e-6),
     }
+}
+
+/// The [`Shift`] between two outcomes of one run: an event on one side only
+/// counts as a whole step across a sample, and so does every window where
+/// `assume_shifted`.
+pub fn shifts(m: &Model, low: &Outcome, high: &Outcome, assume_shifted: bool) -> Shift {
+    let dt = m.params.dt;
+    let mut shift = Shift {
+        by: [if assume_shifted { dt } else { 0.0 }; WINDOWS.len()],
+        across_sample: [assume_shifted; WINDOWS.len()],
+    };
+    for (r, (a, b)) in catalogue()
+        .iter()
+        .zip(low.responses.iter().zip(&high.responses))
+    {
+        if let Response::Event { window, event } = *r
+            && event != EventMetric::ClutchEnergy
+        {
+            let (by, across) = match (a, b) {
+                (Some(x), Some(y)) => ((x - y).abs(), (x / dt).floor() != (y / dt).floor()),
+                (None, None) => (0.0, false),
+                _ => (dt, true),
+            };
+            for w in window..WINDOWS.len() {
+                shift.by[w] = shift.by[w].max(by);
+                shift.across_sample[w] |= across;
+            }
+        }
+    }
+    shift
 }
 
 /// One response outside the budget.
@@ -133,8 +230,8 @@ pub fn check(m: &Model, low: &Outcome, high: &Outcome) -> Result<(), Vec<Violati
     check_with(m, low, high, false)
 }
 
-/// [`check`], granting every window the allowance of a shifted switch when
-/// `assume_shifted` (effect 3 where it cannot be seen: see the open item).
+/// [`check`], granting every window the allowance of a switch moved by a
+/// whole step when `assume_shifted`.
 pub fn check_with(
     m: &Model,
     low: &Outcome,
@@ -151,25 +248,13 @@ pub fn check_with(
             tolerance: 0.0,
         });
     }
-    // Windows at or after one whose event times differ.
-    let mut shifted = [assume_shifted; WINDOWS.len()];
+    let shifted = shifts(m, low, high, assume_shifted);
+    let rates = rate_bounds(m, high);
     for (r, (a, b)) in cat.iter().zip(low.responses.iter().zip(&high.responses)) {
-        if let Response::Event { window, event } = *r
-            && event != EventMetric::ClutchEnergy
-            && a != b
-        {
-            for s in shifted.iter_mut().skip(window) {
-                *s = true;
-            }
-        }
-    }
-    for (r, (a, b)) in cat.iter().zip(low.responses.iter().zip(&high.responses)) {
-        let window = match *r {
-            Response::Signal { window, .. } | Response::Event { window, .. } => window,
-        };
         let ok = match (a, b) {
             (Some(x), Some(y)) => {
-                let tol = f32_tolerance(m, *r, *y, shifted[window]);
+                let by = moved(m, *r, &rates, &shifted);
+                let tol = f32_tolerance(m, *r, *y, by);
                 if (x - y).abs() > tol {
                     bad.push(Violation {
                         response: r.name(),
@@ -196,37 +281,50 @@ pub fn check_with(
 }
 
 /// Relative agreement of the lockstep integrator with the reference at
-/// dt = 1 ms (MODEL.md §11, `tests/physics.rs::lockstep_converges_to_reference`).
-const CONVERGED: f64 = 1e-2;
+/// dt = 1 ms (MODEL.md §11, `tests/it/physics.rs::lockstep_converges_to_reference`),
+/// and the agreement of event times there, s.
+const CONVERGED: f64 = 1e-3;
+const CONVERGED_TIME: f64 = 1e-6;
 /// The floor of that comparison, as a fraction of the signal's scale C_s.
 const CONVERGED_FLOOR: f64 = 1e-3;
+/// The order in dt of the lockstep integrator's error once every switch and
+/// kink is located: RK4's, whose dense output (cubic Hermite) locates the
+/// switches to the same order.
+const ORDER: i32 = 4;
 
 /// The largest |lockstep − reference| allowed for `response` whose reference
 /// value is `value`, for a lockstep run in `precision` (what `validate` checks).
 ///
-/// The fixed-step algorithm differs from the reference by the lateness of its
-/// step-end events (a lock or an engagement lands on the step end after the
-/// located time: 0 to dt late, MODEL.md §8) and, far less, its truncation
-/// error. Lateness is first order in dt, so the bounds measured at dt = 1 ms
-/// scale with dt/1 ms:
-/// - event times: one step, dt;
-/// - overshoots, peak-to-peaks, peak rates and the clutch energy: 1 % of the
-///   value, with a floor of 1e-3 of the signal's scale C_s where the value is
-///   near zero.
+/// With every switch located (MODEL.md §8) the fixed-step algorithm differs
+/// from the reference by its truncation error alone, of order 4 in dt: the
+/// state's global error, the located times' error (the state error over the
+/// guard's slope plus the dense output's O(h⁴)) and, through both, every
+/// response. Measured at dt = 1 ms over 24 random strategies of both windows
+/// (`bench --work-precision`), the worst relative error is 2.3e-4 (a peak rate:
+/// the input shaft's ~30 Hz mode, |λ|·dt ≈ 0.19, is what RK4 resolves least
+/// well) and the worst event time 2e-8 s; the bounds are 1e-3 and 1e-6 s there,
+/// scaled by (dt/1 ms)⁴ above 1 ms and held below it (where the reference's
+/// own tolerance and the switches' rounding are the floor):
+/// - overshoots, peak-to-peaks, peak rates: 1e-3 of the value, with a floor
+///   of 1e-3 of the signal's scale C_s where the value is near zero;
+/// - the clutch energy: 1e-3 of the value;
+/// - event times: 1e-6 s.
 ///
-/// In f32 the budget of [`f32_tolerance`] (with a shifted event) comes on top.
+/// In f32 the budget of [`f32_tolerance`] comes on top, with `moved` (see
+/// [`moved`]) from the switches' shift between the two runs.
 pub fn reference_tolerance(
     m: &Model,
     response: Response,
     value: f64,
     precision: crate::metrics::Precision,
+    moved: f64,
 ) -> f64 {
     let dt = m.params.dt;
-    let per_ms = dt / 1e-3;
+    let scale = (dt / 1e-3).powi(ORDER).max(1.0);
     let base = match response {
         Response::Signal { signal, .. } => {
             CONVERGED
-                * per_ms
+                * scale
                 * value
                     .abs()
                     .max(CONVERGED_FLOOR * condition_scales(m)[signal])
@@ -234,11 +332,11 @@ pub fn reference_tolerance(
         Response::Event {
             event: EventMetric::ClutchEnergy,
             ..
-        } => CONVERGED * per_ms * value.abs(),
-        Response::Event { .. } => dt * (1.0 + 1e-6),
+        } => CONVERGED * scale * value.abs(),
+        Response::Event { .. } => CONVERGED_TIME * scale,
     };
     let f32_part = match precision {
-        crate::metrics::Precision::F32 => f32_tolerance(m, response, value, true),
+        crate::metrics::Precision::F32 => f32_tolerance(m, response, value, moved),
         crate::metrics::Precision::F64 => 0.0,
     };
     base + f32_part

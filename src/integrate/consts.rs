@@ -3,7 +3,7 @@
 //! them from a storage buffer (`struct Consts` in `shaders/drivetrain.wgsl`,
 //! member for member). One definition serves both, so the two cannot drift.
 
-use crate::model::Model;
+use crate::model::{Model, schedule};
 
 /// Declares a `#[repr(C)]` struct whose members are all `T` or `[T; n]`, with
 /// `FIELDS` (names and offsets in elements) for the WGSL layout test.
@@ -135,7 +135,38 @@ flat_struct! {
         pub kappa: T,
         /// 1/(1 − e^(−κ)), 0 where κ = 0 (then the linear ramp is used).
         pub inv_exp_den: T,
+        /// The schedule kinks inside steps (MODEL.md §8: ramp starts and ends,
+        /// A_p·p = F_ret), in time order, each at t = (n + φ)·dt as n and φ ∈
+        /// (0, 1); the rest [`NO_KINK`]. Kinks on the grid need no split.
+        pub kink_step: Arr<T, KINKS>,
+        pub kink_frac: Arr<T, KINKS>,
     }
+}
+
+/// Slots for schedule kinks per run: the 20 ramp ends, the crossings of the
+/// return force and a final [`NO_KINK`]. Kinks beyond the first `KINKS − 1`
+/// (only schedules with many crossings have them) are not split at.
+pub const KINKS: usize = 24;
+/// The step index of an empty kink slot: past any run (2²⁴ steps, exact in f32).
+pub const NO_KINK: f64 = 16_777_216.0;
+
+/// The kinks of `m`'s schedules that fall inside a step, as (n, φ).
+fn kinks(m: &Model) -> [(f64, f64); KINKS] {
+    let p = &m.params;
+    let mut out = [(NO_KINK, 0.0); KINKS];
+    let inside = schedule::breakpoints(p, &m.derived)
+        .into_iter()
+        .filter_map(|t| {
+            let x = t / p.dt;
+            let n = x.floor();
+            // Within 1e-9 of a step of the grid: on it.
+            let frac = x - n;
+            (frac > 1e-9 && frac < 1.0 - 1e-9).then_some((n, frac))
+        });
+    for (slot, kink) in out.iter_mut().zip(inside.take(KINKS - 1)) {
+        *slot = kink;
+    }
+    out
 }
 
 impl RunConsts<f64> {
@@ -155,6 +186,7 @@ impl RunConsts<f64> {
             p.down_pit2_start,
         ];
         let a = 2.0 * p.rho * d.rotor.area;
+        let kinks = kinks(m);
         RunConsts {
             inv_speed_rated: 1.0 / p.speed_rated,
             overspeed: 2.0 * p.speed_rated,
@@ -213,6 +245,8 @@ impl RunConsts<f64> {
             } else {
                 1.0 / (-(-p.up_hyd_steepness).exp_m1())
             },
+            kink_step: Arr(kinks.map(|k| k.0)),
+            kink_frac: Arr(kinks.map(|k| k.1)),
         }
     }
 }
@@ -228,12 +262,47 @@ mod tests {
         assert_eq!(std::mem::size_of::<RunConsts<f64>>(), 8 * n);
         assert_eq!(
             RunConsts::<f32>::FIELDS.last().unwrap(),
-            &("inv_exp_den", n - 1)
+            &("kink_frac", n - KINKS)
         );
         let c = RunConsts::new(&Model::default());
         let back = RunConsts::from_fn(|i| c.to_array()[i]);
         assert_eq!(back, c);
         assert_eq!(c.to_array()[RunConsts::<f64>::FIELDS[22].1], c.minv[0]);
         assert_eq!(RunConsts::<f64>::FIELDS[22].0, "minv");
+    }
+
+    /// The default schedule's ramps start and end on whole seconds, on the
+    /// grid: its only kinks inside steps are the two crossings of the return
+    /// force (rising pressure in the upshift, falling in the downshift), in
+    /// order, each where A_p·p = F_ret; the rest of the list is empty. A ramp
+    /// start moved off the grid adds its start and end.
+    #[test]
+    fn kinks_inside_steps() {
+        let m = Model::default();
+        let (p, d) = (&m.params, &m.derived);
+        let c = RunConsts::new(&m);
+        let real: Vec<(f64, f64)> = (0..KINKS)
+            .map(|i| (c.kink_step[i], c.kink_frac[i]))
+            .filter(|k| k.0 != NO_KINK)
+            .collect();
+        assert_eq!(real.len(), 2, "{real:?}");
+        for &(n, frac) in &real {
+            assert!(frac > 0.0 && frac < 1.0);
+            let t = (n + frac) * p.dt;
+            let excess = p.piston_area * schedule::controls(p, d, t).pressure - p.return_force;
+            assert!(excess.abs() < 1e-6 * p.return_force, "t {t}: {excess}");
+        }
+        assert!(real[0].0 < real[1].0);
+        assert_eq!(c.kink_step[KINKS - 1], NO_KINK);
+
+        let mut q = p.clone();
+        q.up_fue2_start = 15.0004;
+        let moved = RunConsts::new(&Model::new(q).unwrap());
+        let steps: Vec<f64> = (0..KINKS)
+            .map(|i| moved.kink_step[i])
+            .filter(|&k| k != NO_KINK)
+            .collect();
+        assert_eq!(steps.len(), 4, "{steps:?}");
+        assert!(steps.contains(&15000.0) && steps.contains(&18000.0));
     }
 }

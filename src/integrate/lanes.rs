@@ -28,6 +28,8 @@ pub trait Element:
 {
     /// The precision this element type integrates in.
     const PRECISION: crate::metrics::Precision;
+    /// The machine epsilon of the type (twice its unit roundoff).
+    const EPSILON: f64;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
@@ -51,6 +53,7 @@ macro_rules! element_impl {
     ($t:ident, $precision:ident, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
         impl Element for $t {
             const PRECISION: crate::metrics::Precision = crate::metrics::Precision::$precision;
+            const EPSILON: f64 = $t::EPSILON as f64;
             #[inline(always)]
             fn from_f64(x: f64) -> Self {
                 x as $t
@@ -205,6 +208,10 @@ impl<E: Element, const W: usize> Pack<E, W> {
         self.cmp(o, |a, b| a <= b)
     }
     #[inline(always)]
+    pub fn ge(self, o: Self) -> Mask<W> {
+        self.cmp(o, |a, b| a >= b)
+    }
+    #[inline(always)]
     pub fn gt(self, o: Self) -> Mask<W> {
         self.cmp(o, |a, b| a > b)
     }
@@ -241,6 +248,13 @@ impl<const W: usize> Mask<W> {
     #[inline(always)]
     pub fn splat(b: bool) -> Self {
         Mask([b; W])
+    }
+
+    /// Whether any lane is set: a group-wide branch (the one kind the
+    /// lockstep integrator takes, around its rare event passes).
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.0.iter().any(|&b| b)
     }
 
     /// Lane by lane `f(self, o)`.

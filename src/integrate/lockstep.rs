@@ -1,7 +1,15 @@
-//! The lockstep integrator: classical RK4 at fixed dt over groups of W lanes
-//! (runs) in lane packs, with the clutch mode logic at step ends (MODEL.md §8)
-//! and the in-run accumulators of §9 updated as it goes. No trajectory is
-//! stored and nothing is allocated inside the step loop.
+//! The lockstep integrator: classical RK4 on the fixed grid t_k = k·dt over
+//! groups of W lanes (runs) in lane packs, with the clutch switches of
+//! MODEL.md §8 located inside the step and the in-run accumulators of §9
+//! updated as it goes. No trajectory is stored and nothing is allocated inside
+//! the step loop.
+//!
+//! Every step first goes whole, in the held mode. Where no lane of the group
+//! crossed a guard or has a schedule kink inside the step (nearly every step)
+//! that is the step. Otherwise the group takes the step in passes (`passes`):
+//! per lane, the crossing is located on the step's dense output, the step is
+//! redone to it in the old mode, the switch applied there, and the rest of the
+//! step taken in the new mode, so every lane still ends the step on t_(k+1).
 //!
 //! This is the CPU twin of `shaders/drivetrain.wgsl`: one lane here is one
 //! invocation there, statement by statement, with `select` for every branch.
@@ -15,7 +23,7 @@ use rayon::prelude::*;
 // packs) instead of across the lanes.
 use seq_macro::seq;
 
-use super::consts::RunConsts;
+use super::consts::{KINKS, RunConsts};
 use super::lanes::{Element, Mask, Pack};
 use crate::metrics::{
     Lockstepped, NOT_SAMPLED, Outcome, Precision, SignalSummary, UNSET, windows_of,
@@ -37,6 +45,14 @@ struct State<E, const W: usize> {
     /// its equilibrium.
     carry: [Pack<E, W>; ix::N],
     mode: Pack<E, W>,
+    /// The one-way clutch's regime: [`OWC_FREE`], [`OWC_LOADED`] or
+    /// [`OWC_SEPARATING`] (MODEL.md §8), held through every stage like m.
+    owc: Pack<E, W>,
+    /// The index of the lane's next schedule kink in its constants' kink
+    /// list, and that kink's step index and fraction (see `RunConsts`).
+    kink: Pack<E, W>,
+    next_kink: Pack<E, W>,
+    next_kink_frac: Pack<E, W>,
 }
 
 /// The controls of MODEL.md §6 at one time.
@@ -59,9 +75,11 @@ struct Accumulators<E, const W: usize> {
     min: [[Pack<E, W>; sig::N]; 2],
     rate: [[Pack<E, W>; sig::N]; 2],
     prev: [Pack<E, W>; sig::N],
-    /// lock, unlock, engage, release: the first step end k+1 in the window at
-    /// which each happened (a whole number, exact in f32 to 2²⁴ steps), UNSET if none.
+    /// lock, unlock, engage, release: the first located time (k + φ)·dt in
+    /// the window at which each happened, as the step index k (a whole
+    /// number, exact in f32 to 2²⁴ steps; UNSET if none) and the fraction φ.
     events: [[Pack<E, W>; 4]; 2],
+    event_frac: [[Pack<E, W>; 4]; 2],
     clutch_energy: [Pack<E, W>; 2],
     non_finite: Mask<W>,
     overspeed: Mask<W>,
@@ -323,6 +341,56 @@ mod dispatch {
 
 type P<E, const W: usize> = Pack<E, W>;
 
+/// Passes per step. Each pass integrates from where the last one stopped to the
+/// next schedule kink or the step end, and ends early at a located event; the
+/// last pass always runs to the step end with no kink stop and applies any
+/// switch still found there at that end (the first-order rule of old). Four
+/// passes cover an event, a kink and a second event in one step; a fourth
+/// switch inside one step is the only case left to the step end.
+pub const PASSES: usize = 4;
+/// Illinois iterations per located switch: the bracket [0, 1] of a pass
+/// shrinks superlinearly, and ten iterations bring a guard that is nearly
+/// linear over a step to the rounding of its evaluation.
+pub const LOCATE_ITERATIONS: usize = 10;
+
+/// The switching functions of MODEL.md §8 over one pass, each positive inside
+/// the regime the pass started in and ≤ 0 (for the stuck clutch: < 0) where
+/// that regime ends:
+/// 0. friction clutch: m·ω_R2 while slipping (lock or reversal), μ_s·N − |λ|
+///    while stuck (unlock);
+/// 1. one-way clutch: loaded, its torque −(k_o δ + k_o3 δ³) − c_o ω_R1
+///    (separate); separating, −δ (release); free, ω_R1 (engage);
+/// 2. one-way clutch separating: minus its torque (reload); elsewhere none.
+pub const GUARDS: usize = 3;
+
+/// The one-way clutch's regimes (MODEL.md §8) as lane values: free (δ = 0,
+/// no torque, δ' = 0), loaded (τ_o = −(k_o δ + k_o3 δ³) − c_o ω_R1,
+/// δ' = ω_R1), separating (δ < 0, no torque, δ' = ω_R1).
+pub const OWC_FREE: f64 = 0.0;
+pub const OWC_LOADED: f64 = 1.0;
+pub const OWC_SEPARATING: f64 = 2.0;
+
+/// What a pass starts from, per lane: the regimes its guards belong to.
+#[derive(Clone, Copy)]
+struct Regime<E, const W: usize> {
+    mode: P<E, W>,
+    owc: P<E, W>,
+}
+
+/// One RK4 (sub)step from fraction φ to `stop` of step k.
+#[derive(Clone, Copy)]
+struct Sub<E, const W: usize> {
+    y: [P<E, W>; ix::N],
+    carry: [P<E, W>; ix::N],
+    /// The derivative and the signals at the start.
+    f0: [P<E, W>; ix::N],
+    signals: [P<E, W>; sig::N],
+    /// The controls at the end.
+    u1: Controls<E, W>,
+    /// ∫ μ_d·N·|ω_R2| dt over the (sub)step where m ≠ 0 (MODEL.md §9).
+    energy: P<E, W>,
+}
+
 impl<E: Element, const W: usize> Group<E, W> {
     fn new<'a>(lane: impl Fn(usize) -> &'a Model) -> Self {
         let lanes: [Vec<f64>; W] = std::array::from_fn(|i| RunConsts::new(lane(i)).to_array());
@@ -342,12 +410,16 @@ impl<E: Element, const W: usize> Group<E, W> {
         let not_sampled = Pack::splat(E::from_f64(NOT_SAMPLED));
         let zero = [[Pack::default(); sig::N]; 2];
         Group {
-            c,
             s: State {
                 y,
                 carry: [Pack::default(); ix::N],
                 mode: Pack::from_f64(-1.0),
+                owc: Pack::from_f64(OWC_LOADED),
+                kink: Pack::default(),
+                next_kink: c.kink_step[0],
+                next_kink_frac: c.kink_frac[0],
             },
+            c,
             acc: Accumulators {
                 first: zero,
                 last: zero,
@@ -356,6 +428,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                 rate: zero,
                 prev: [Pack::default(); sig::N],
                 events: [[unset; 4]; 2],
+                event_frac: [[Pack::default(); 4]; 2],
                 clutch_energy: [Pack::default(); 2],
                 non_finite: Mask::splat(false),
                 overspeed: Mask::splat(false),
@@ -365,41 +438,45 @@ impl<E: Element, const W: usize> Group<E, W> {
         }
     }
 
-    /// ramp(t; t0, d) = clamp((t − t0)/d, 0, 1) for ramp `i` at t = kf·dt, with 1/d precomputed.
+    /// ramp(t; t0, d) = clamp((t − t0)/d, 0, 1) for ramp `i` at t = (k + φ)·dt,
+    /// with 1/d precomputed: t − t0 = ((k − n0) + φ)·dt − f0, exact in f32 up
+    /// to the last roundings (k − n0 is a whole number).
     #[inline(always)]
-    fn ramp(&self, kf: P<E, W>, i: usize, inv_d: P<E, W>) -> P<E, W> {
+    fn ramp(&self, kf: P<E, W>, phi: P<E, W>, i: usize, inv_d: P<E, W>) -> P<E, W> {
         let c = &self.c;
-        let since = (kf - c.start_step[i]) * c.dt - c.start_frac[i];
+        let since = ((kf - c.start_step[i]) + phi) * c.dt - c.start_frac[i];
         (since * inv_d).clamp(P::from_f64(0.0), P::from_f64(1.0))
     }
 
-    /// MODEL.md §6 at t = kf·dt, kf a whole or half step index.
+    /// MODEL.md §6 at t = (k + φ)·dt, k whole and φ ∈ [0, 1].
     #[inline(always)]
-    fn controls_at(&self, kf: P<E, W>) -> Controls<E, W> {
+    fn controls_at(&self, kf: P<E, W>, phi: P<E, W>) -> Controls<E, W> {
         let c = &self.c;
         let zero = P::from_f64(0.0);
         // exp_ramp(t; t0, d, κ) = (1 − e^(−κ s))/(1 − e^(−κ)), s = ramp; linear where κ = 0.
-        let s = self.ramp(kf, 2, c.inv_dur[1]);
+        let s = self.ramp(kf, phi, 2, c.inv_dur[1]);
         let curved = (P::from_f64(1.0) - (-c.kappa * s).exp()) * c.inv_exp_den;
         let rise = P::select(c.kappa.gt(zero), curved, s);
-        let pressure = c.pressure_max * (rise - self.ramp(kf, 7, c.inv_dur[3])).max(zero);
+        let pressure = c.pressure_max * (rise - self.ramp(kf, phi, 7, c.inv_dur[3])).max(zero);
         // N = max(0, A_p·p − F_ret)·r_e·n.
         let normal = (c.piston_area * pressure - c.return_force).max(zero) * c.radius_faces;
         Controls {
-            fuel1: self.blend(kf, c.fuel_low, c.fuel_step, 0, 0, 5),
-            fuel2: self.blend(kf, c.fuel_low, c.fuel_step, 0, 1, 6),
+            fuel1: self.blend(kf, phi, c.fuel_low, c.fuel_step, 0, 0, 5),
+            fuel2: self.blend(kf, phi, c.fuel_low, c.fuel_step, 0, 1, 6),
             pressure,
             normal,
-            theta1: self.blend(kf, c.theta_low, c.theta_step, 2, 3, 8),
-            theta2: self.blend(kf, c.theta_low, c.theta_step, 2, 4, 9),
+            theta1: self.blend(kf, phi, c.theta_low, c.theta_step, 2, 3, 8),
+            theta2: self.blend(kf, phi, c.theta_low, c.theta_step, 2, 4, 9),
         }
     }
 
     /// low + step·[ramp(t; up) − ramp(t; down)]: the fuel and pitch schedules of §6.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn blend(
         &self,
         kf: P<E, W>,
+        phi: P<E, W>,
         low: P<E, W>,
         step: P<E, W>,
         up_duration: usize,
@@ -407,18 +484,21 @@ impl<E: Element, const W: usize> Group<E, W> {
         down: usize,
     ) -> P<E, W> {
         let c = &self.c;
-        low + step * (self.ramp(kf, up, c.inv_dur[up_duration]) - self.ramp(kf, down, c.inv_dur[3]))
+        low + step
+            * (self.ramp(kf, phi, up, c.inv_dur[up_duration])
+                - self.ramp(kf, phi, down, c.inv_dur[3]))
     }
 
     #[inline(always)]
     fn controls(&self, k: usize) -> Controls<E, W> {
-        self.controls_at(P::from_f64(k as f64))
+        self.controls_at(P::from_f64(k as f64), P::from_f64(0.0))
     }
 
     /// The torques on the planetary apart from the clutch: T_in, T_out, τ_o and
-    /// Q0 = (T_in + a1[0]·τ_o, −T_out + a1[1]·τ_o), plus ω_R1, ω_R2 and δ'.
+    /// Q0 = (T_in + a1[0]·τ_o, −T_out + a1[1]·τ_o), plus ω_R1, ω_R2 and δ', in
+    /// the one-way clutch's regime `owc`.
     #[inline(always)]
-    fn planetary(&self, y: &[P<E, W>; ix::N]) -> Planetary<E, W> {
+    fn planetary(&self, y: &[P<E, W>; ix::N], owc: P<E, W>) -> Planetary<E, W> {
         let c = &self.c;
         let zero = P::from_f64(0.0);
         let t_in = c.k_in * y[ix::PHI_IN] + c.c_in * (y[ix::OMEGA_E] - y[ix::OMEGA_S]);
@@ -429,19 +509,21 @@ impl<E: Element, const W: usize> Group<E, W> {
         let omega_r1 = c.a1[0] * y[ix::OMEGA_S] + c.a1[1] * y[ix::OMEGA_C];
         let omega_r2 = c.a2[0] * y[ix::OMEGA_S] + c.a2[1] * y[ix::OMEGA_C];
         let delta = y[ix::DELTA];
-        let engaged = delta.lt(zero);
-        // δ' = ω_R1 if δ < 0 or ω_R1 < 0, else 0.
-        let delta_rate = P::select(engaged | omega_r1.lt(zero), omega_r1, zero);
-        // τ_o = max(0, −(k_o δ + k_o3 δ³) − c_o ω_R1) if δ < 0, else 0.
+        // δ' = ω_R1 unless free; τ_o = −(k_o δ + k_o3 δ³) − c_o ω_R1 where
+        // loaded (≥ 0 there: the regime ends where it reaches 0), else 0.
+        let delta_rate = P::select(owc.eq(P::from_f64(OWC_FREE)), zero, omega_r1);
         let spring = c.k_o * delta + c.k_o3 * delta * delta * delta;
-        let tau_o = P::select(engaged, (-spring - c.c_o * omega_r1).max(zero), zero);
+        let owc_raw = -spring - c.c_o * omega_r1;
+        let tau_o = P::select(owc.eq(P::from_f64(OWC_LOADED)), owc_raw, zero);
         Planetary {
             t_in,
             t_m: [t_m1, t_m2],
             t_out,
             mast_in,
+            omega_r1,
             omega_r2,
             delta_rate,
+            owc_raw,
             tau_o,
             q0: [t_in + c.a1[0] * tau_o, -t_out + c.a1[1] * tau_o],
         }
@@ -470,21 +552,23 @@ impl<E: Element, const W: usize> Group<E, W> {
         (thrust, torque)
     }
 
-    /// MODEL.md §7: the derivatives at (t, y) in mode m, and the signals of §9.
+    /// MODEL.md §7: the derivatives at (t, y) in the regimes `r`, and the
+    /// signals of §9.
     #[inline(always)]
     fn rhs(
         &self,
         u: &Controls<E, W>,
         y: &[P<E, W>; ix::N],
-        mode: P<E, W>,
+        r: &Regime<E, W>,
     ) -> ([P<E, W>; ix::N], [P<E, W>; sig::N]) {
+        let mode = r.mode;
         let c = &self.c;
         let zero = P::from_f64(0.0);
         // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
         let shape = (c.p1 + c.p2 * w - c.p3 * w * w).max(zero);
         let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
-        let pl = self.planetary(y);
+        let pl = self.planetary(y, r.owc);
         let engine_torque = y[ix::TE1] + y[ix::TE2];
 
         let (thrust1, q1) = self.rotor(u.theta1, y[ix::OMEGA_M1]);
@@ -559,111 +643,382 @@ impl<E: Element, const W: usize> Group<E, W> {
         a.prev = *s;
     }
 
-    /// One RK4 step k → k+1, then the step-end logic of §8. `u0` holds the
-    /// controls at t_k on entry and at t_(k+1) on return. Returns the signals
-    /// sampled at t_k.
+    /// One RK4 (sub)step of step k from fraction φ to `stop` (h = (stop − φ)·dt)
+    /// in the held regimes `r`, with the slip energy as a quadrature component.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn rk4(
+        &self,
+        kf: P<E, W>,
+        phi: P<E, W>,
+        stop: P<E, W>,
+        dt: P<E, W>,
+        y: &[P<E, W>; ix::N],
+        carry: &[P<E, W>; ix::N],
+        r: &Regime<E, W>,
+        u0: &Controls<E, W>,
+    ) -> Sub<E, W> {
+        let zero = P::from_f64(0.0);
+        let two = P::from_f64(2.0);
+        let span = stop - phi;
+        let h = span * dt;
+        let half = P::from_f64(0.5) * h;
+        let sixth = P::from_f64(1.0 / 6.0) * h;
+        let slipping = r.mode.ne(zero);
+        // μ_d·N·|ω_R2| = |τ_f·ω_R2| while slipping.
+        let slip = |s: &[P<E, W>; sig::N]| {
+            P::select(
+                slipping,
+                (s[sig::FRICTION_TORQUE] * s[sig::RING2_SPEED]).abs(),
+                zero,
+            )
+        };
+
+        let (f1, signals) = self.rhs(u0, y, r);
+        let u_half = self.controls_at(kf, phi + P::from_f64(0.5) * span);
+        let u1 = self.controls_at(kf, stop);
+        let (f2, s2) = self.rhs(&u_half, &axpy(y, &f1, half), r);
+        let (f3, s3) = self.rhs(&u_half, &axpy(y, &f2, half), r);
+        let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
+        // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation.
+        let mut yn = *y;
+        let mut cn = *carry;
+        seq!(i in 0..11 {
+            let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + cn[i];
+            yn[i] = y[i] + inc;
+            cn[i] = inc - (yn[i] - y[i]);
+        });
+        let energy = sixth * (slip(&signals) + two * (slip(&s2) + slip(&s3)) + slip(&s4));
+        Sub {
+            y: yn,
+            carry: cn,
+            f0: f1,
+            signals,
+            u1,
+            energy,
+        }
+    }
+
+    /// The guards of the regimes `r` at state y where the capacity is N (see
+    /// [`GUARDS`]).
+    #[inline(always)]
+    fn guards(&self, r: &Regime<E, W>, y: &[P<E, W>; ix::N], normal: P<E, W>) -> [P<E, W>; GUARDS] {
+        let c = &self.c;
+        let pl = self.planetary(y, r.owc);
+        let stuck = r.mode.eq(P::from_f64(0.0));
+        let hold = c.mu_s * normal - self.lambda(&pl.q0).abs();
+        let loaded = r.owc.eq(P::from_f64(OWC_LOADED));
+        let separating = r.owc.eq(P::from_f64(OWC_SEPARATING));
+        let owc = P::select(
+            loaded,
+            pl.owc_raw,
+            P::select(separating, -y[ix::DELTA], pl.omega_r1),
+        );
+        [
+            P::select(stuck, hold, r.mode * pl.omega_r2),
+            owc,
+            P::select(separating, -pl.owc_raw, P::from_f64(1.0)),
+        ]
+    }
+
+    /// Where guard `g` has left the regime: ≤ 0, or < 0 for the stuck clutch's.
+    #[inline(always)]
+    fn ended(g: P<E, W>, strict: Mask<W>) -> Mask<W> {
+        let zero = P::from_f64(0.0);
+        (strict & g.lt(zero)) | (!strict & g.le(zero))
+    }
+
+    /// The guards whose regime ends strictly below 0: the stuck clutch's
+    /// (|λ| > μ_s·N unlocks; |λ| = μ_s·N still holds).
+    #[inline(always)]
+    fn strict(r: &Regime<E, W>) -> [Mask<W>; GUARDS] {
+        let no = Mask::splat(false);
+        [r.mode.eq(P::from_f64(0.0)), no, no]
+    }
+
+    /// Which guards a pass crossed: those past their threshold at its end.
+    #[inline(always)]
+    fn crossed(r: &Regime<E, W>, g1: &[P<E, W>; GUARDS]) -> [Mask<W>; GUARDS] {
+        let strict = Self::strict(r);
+        std::array::from_fn(|i| Self::ended(g1[i], strict[i]))
+    }
+
+    /// One RK4 step k → k+1 with the switches of §8 located inside it: the
+    /// step is taken in passes (see [`PASSES`]), each ending at the earliest of
+    /// a located switch, the lane's next schedule kink and the step end, with
+    /// the switch applied where it ends. `u0` holds the controls at t_k on
+    /// entry and at t_(k+1) on return. Returns the signals sampled at t_k.
     #[inline(always)]
     fn step(&mut self, grid: &Grid, k: usize, u0: &mut Controls<E, W>) -> [P<E, W>; sig::N] {
-        let h = P::from_f64(grid.dt);
-        let half = P::from_f64(0.5 * grid.dt);
-        let sixth = P::from_f64(grid.dt / 6.0);
-        let two = P::from_f64(2.0);
         let zero = P::from_f64(0.0);
-        let mode = self.s.mode;
+        let one = P::from_f64(1.0);
+        let kf = P::from_f64(k as f64);
+        let dt = P::from_f64(grid.dt);
+        let r = Regime {
+            mode: self.s.mode,
+            owc: self.s.owc,
+        };
         let y = self.s.y;
 
-        let (f1, signals) = self.rhs(u0, &y, mode);
-        self.sample(grid, k, &signals);
+        // The first pass, to the lane's kink in this step or the step end.
+        let kink_here = self.s.next_kink.eq(kf);
+        let stop = P::select(kink_here, self.s.next_kink_frac, one);
+        let sub = self.rk4(kf, zero, stop, dt, &y, &self.s.carry, &r, u0);
+        self.sample(grid, k, &sub.signals);
+        let g1 = self.guards(&r, &sub.y, sub.u1.normal);
+        let crossed = Self::crossed(&r, &g1);
+        if !(kink_here | crossed[0] | crossed[1] | crossed[2]).any() {
+            // No switch and no kink in any lane: the step as it stands.
+            self.commit(grid, k, &sub);
+            *u0 = sub.u1;
+            return sub.signals;
+        }
+        self.passes(grid, k, u0, sub);
+        sub.signals
+    }
 
-        let u_half = self.controls_at(P::from_f64(k as f64 + 0.5));
-        let u1 = self.controls(k + 1);
-        let (f2, _) = self.rhs(&u_half, &axpy(&y, &f1, half), mode);
-        let (f3, _) = self.rhs(&u_half, &axpy(&y, &f2, half), mode);
-        let (f4, _) = self.rhs(&u1, &axpy(&y, &f3, h), mode);
-        // y ← y + dt/6·(f1 + 2f2 + 2f3 + f4), summed with compensation.
-        let mut yn = y;
-        let mut carry = self.s.carry;
+    /// A step with no switch or kink in any lane: its end is the new state.
+    #[inline(always)]
+    fn commit(&mut self, grid: &Grid, k: usize, sub: &Sub<E, W>) {
+        self.add_energy(grid, k, sub.energy, Mask::splat(true));
+        let mut finite = Mask::splat(true);
         seq!(i in 0..11 {
-            let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + carry[i];
-            yn[i] = y[i] + inc;
-            carry[i] = inc - (yn[i] - y[i]);
+            finite = finite & sub.y[i].is_finite();
         });
+        self.acc.non_finite = self.acc.non_finite | !finite;
+        self.s.y = sub.y;
+        self.s.carry = sub.carry;
+    }
 
-        // clutch_energy: μ_d·N(t_k)·|ω_R2(t_k)|·dt over steps in the window with m ≠ 0.
-        let slip_power = P::select(
-            mode.ne(zero),
-            self.c.mu_d * u0.normal * signals[sig::RING2_SPEED].abs() * h,
-            zero,
-        );
+    /// The slip energy of a (sub)step of step k, in the lanes `active`.
+    #[inline(always)]
+    fn add_energy(&mut self, grid: &Grid, k: usize, energy: P<E, W>, active: Mask<W>) {
+        let e = P::select(active, energy, P::from_f64(0.0));
         for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
             if k >= k0 && k < k1 {
-                self.acc.clutch_energy[w] += slip_power;
+                self.acc.clutch_energy[w] += e;
             }
         }
+    }
 
-        // §8, in order: clamp δ, the clutch rules, the finiteness check.
-        let delta_old = y[ix::DELTA];
-        let clamped = yn[ix::DELTA].gt(zero);
-        yn[ix::DELTA] = yn[ix::DELTA].min(zero);
-        carry[ix::DELTA] = P::select(clamped, zero, carry[ix::DELTA]);
+    /// The passes of a step in which some lane switches or reaches a kink
+    /// (see [`PASSES`]); `first` is the first pass, already taken.
+    #[inline(never)]
+    fn passes(&mut self, grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>) {
+        let zero = P::from_f64(0.0);
+        let one = P::from_f64(1.0);
+        let never = P::from_f64(2.0);
+        let kf = P::from_f64(k as f64);
+        let dt = P::from_f64(grid.dt);
+        let mut phi = zero;
+        let mut u = *u0;
+        let mut trial = Some(first);
+        for pass in 0..PASSES {
+            let active = phi.lt(one);
+            if !active.any() {
+                break;
+            }
+            let last = pass == PASSES - 1;
+            let r = Regime {
+                mode: self.s.mode,
+                owc: self.s.owc,
+            };
+            let y = self.s.y;
+            let kink_here = self.s.next_kink.eq(kf) & active & Mask::splat(!last);
+            let stop = P::select(kink_here, self.s.next_kink_frac, one);
+            let sub = match trial.take() {
+                Some(sub) => sub,
+                None => self.rk4(kf, phi, stop, dt, &y, &self.s.carry, &r, &u),
+            };
+            let strict = Self::strict(&r);
+            let g0 = self.guards(&r, &y, u.normal);
+            let g1 = self.guards(&r, &sub.y, sub.u1.normal);
+            let mut crossed = Self::crossed(&r, &g1).map(|m| m & active);
+            // Right after a switch of the friction clutch ω_R2 is zero up to
+            // its rounding, 4 ulps of |a2x·ω_S| + |a2y·ω_C|; a slip that
+            // starts inside that band is a reversal only once it leaves it
+            // (else rounding alone could re-lock a clutch just unlocked).
+            let c = &self.c;
+            let noise = P::from_f64(4.0 * E::EPSILON)
+                * ((c.a2[0] * y[ix::OMEGA_S]).abs() + (c.a2[1] * y[ix::OMEGA_C]).abs());
+            crossed[0] = crossed[0] & (strict[0] | g0[0].gt(zero) | g1[0].lt(-noise));
+
+            // The pass ends at the earliest located crossing, on its dense
+            // output (cubic Hermite from the values and slopes at both ends,
+            // all in the held regimes); on the last pass, at its end with
+            // every crossing applied there.
+            let mut end = sub;
+            let mut at = stop;
+            let mut fired = if last {
+                crossed
+            } else {
+                [Mask::splat(false); GUARDS]
+            };
+            if !last && (crossed[0] | crossed[1] | crossed[2]).any() {
+                let (f_end, _) = self.rhs(&sub.u1, &sub.y, &r);
+                let h = (stop - phi) * dt;
+                let mut theta = [never; GUARDS];
+                for i in 0..GUARDS {
+                    let guard = |th: P<E, W>| {
+                        let yt = dense(&y, &sub.f0, &sub.y, &f_end, h, th);
+                        let ut = self.controls_at(kf, phi + th * (stop - phi));
+                        self.guards(&r, &yt, ut.normal)[i]
+                    };
+                    let found = illinois(guard, g0[i], g1[i], strict[i]);
+                    // A guard that did not start inside switches at the pass start.
+                    let inside = !Self::ended(g0[i], strict[i]);
+                    theta[i] = P::select(crossed[i], P::select(inside, found, zero), never);
+                }
+                let earliest = theta[0].min(theta[1]).min(theta[2]);
+                let located = earliest.le(one);
+                fired = std::array::from_fn(|i| located & theta[i].eq(earliest));
+                if located.any() {
+                    let at_event = phi + earliest * (stop - phi);
+                    let redo = self.rk4(kf, phi, at_event, dt, &y, &self.s.carry, &r, &u);
+                    end = select_sub(located, &redo, &sub);
+                    at = P::select(located, at_event, stop);
+                }
+            }
+            self.add_energy(grid, k, end.energy, active);
+            self.switch(grid, k, &r, active, at, &end, fired);
+            self.next_kinks(kink_here & at.ge(stop));
+            u = select_controls(active, &end.u1, &u);
+            phi = P::select(active, at, phi);
+        }
+        // Kinks of this step left over when the passes ran out.
+        loop {
+            let stale = self.s.next_kink.le(kf);
+            if !stale.any() {
+                break;
+            }
+            self.next_kinks(stale);
+        }
+        *u0 = u;
+    }
+
+    /// The end of a pass at fraction `at` of step k, in the lanes `active`:
+    /// §8 in order (clamp δ, the switches that `fired`, the finiteness
+    /// check), then the event metrics at (k, at).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn switch(
+        &mut self,
+        grid: &Grid,
+        k: usize,
+        r: &Regime<E, W>,
+        active: Mask<W>,
+        at: P<E, W>,
+        end: &Sub<E, W>,
+        fired: [Mask<W>; GUARDS],
+    ) {
+        let zero = P::from_f64(0.0);
         let c = &self.c;
-        let omega_r2 = c.a2[0] * yn[ix::OMEGA_S] + c.a2[1] * yn[ix::OMEGA_C];
+        let mode = r.mode;
+        let is = |v: f64| r.owc.eq(P::from_f64(v));
+        let (free, loaded, separating) = (is(OWC_FREE), is(OWC_LOADED), is(OWC_SEPARATING));
+        // The one-way clutch: separate, release (onto δ = 0), engage, reload.
+        let separate = fired[1] & loaded;
+        let release = fired[1] & separating;
+        let engage = fired[1] & free;
+        let reload = fired[2] & separating & !release;
+        let mut owc = P::select(separate, P::from_f64(OWC_SEPARATING), r.owc);
+        owc = P::select(release, P::from_f64(OWC_FREE), owc);
+        owc = P::select(engage | reload, P::from_f64(OWC_LOADED), owc);
+
+        let mut yn = end.y;
+        let mut carry = end.carry;
+        // Clamp δ ← min(δ, 0); a release lands on δ = 0.
+        let to_zero = yn[ix::DELTA].gt(zero) | release;
+        yn[ix::DELTA] = P::select(to_zero, zero, yn[ix::DELTA]);
+        carry[ix::DELTA] = P::select(to_zero, zero, carry[ix::DELTA]);
+
         let slipping = mode.ne(zero);
-        let reached = slipping & (mode * omega_r2).le(zero);
-        // The inelastic lock: ω ← ω − M⁻¹a2·(a2·ω)/(a2ᵀM⁻¹a2), tried where R2 reached zero.
+        let reached = fired[0] & slipping;
+        let unlock = fired[0] & !slipping;
+        // The inelastic lock: ω ← ω − M⁻¹a2·(a2·ω)/(a2ᵀM⁻¹a2), tried where R2
+        // reached zero. The same projection at an unlock removes what rounding
+        // left of ω_R2 while stuck (its constraint), so the slip starts from
+        // ω_R2 = 0 and its guard from the sign m gives it.
+        let project = reached | unlock;
+        let omega_r2 = c.a2[0] * yn[ix::OMEGA_S] + c.a2[1] * yn[ix::OMEGA_C];
         let jump = omega_r2 * c.inv_a2_minv_a2;
         let mut ye = yn;
         ye[ix::OMEGA_S] = P::select(
-            reached,
+            project,
             yn[ix::OMEGA_S] - c.minv_a2[0] * jump,
             yn[ix::OMEGA_S],
         );
         ye[ix::OMEGA_C] = P::select(
-            reached,
+            project,
             yn[ix::OMEGA_C] - c.minv_a2[1] * jump,
             yn[ix::OMEGA_C],
         );
-        let lambda = self.lambda(&self.planetary(&ye).q0);
-        let capacity = c.mu_s * u1.normal;
-        let holds = lambda.abs().le(capacity);
-        let lock = reached & u1.normal.gt(zero) & holds;
+        let lambda = self.lambda(&self.planetary(&ye, owc).q0);
+        let normal = end.u1.normal;
+        let holds = lambda.abs().le(c.mu_s * normal);
+        let lock = reached & normal.gt(zero) & holds;
         let flip = reached & !lock;
-        let unlock = !slipping & !holds;
         let sign_lambda = P::select(lambda.gt(zero), P::from_f64(1.0), P::from_f64(-1.0));
         let mut new_mode = P::select(lock, zero, mode);
         new_mode = P::select(flip, -mode, new_mode);
         new_mode = P::select(unlock, -sign_lambda, new_mode);
-        yn[ix::OMEGA_S] = P::select(lock, ye[ix::OMEGA_S], yn[ix::OMEGA_S]);
-        yn[ix::OMEGA_C] = P::select(lock, ye[ix::OMEGA_C], yn[ix::OMEGA_C]);
-        carry[ix::OMEGA_S] = P::select(lock, zero, carry[ix::OMEGA_S]);
-        carry[ix::OMEGA_C] = P::select(lock, zero, carry[ix::OMEGA_C]);
+        let keep = lock | unlock;
+        yn[ix::OMEGA_S] = P::select(keep, ye[ix::OMEGA_S], yn[ix::OMEGA_S]);
+        yn[ix::OMEGA_C] = P::select(keep, ye[ix::OMEGA_C], yn[ix::OMEGA_C]);
+        carry[ix::OMEGA_S] = P::select(keep, zero, carry[ix::OMEGA_S]);
+        carry[ix::OMEGA_C] = P::select(keep, zero, carry[ix::OMEGA_C]);
 
         let mut finite = Mask::splat(true);
         seq!(i in 0..11 {
             finite = finite & yn[i].is_finite();
         });
-        self.acc.non_finite = self.acc.non_finite | !finite;
+        self.acc.non_finite = self.acc.non_finite | (active & !finite);
 
-        // Event metrics: the first step-end time t_(k+1) in each window.
-        let engage = delta_old.eq(zero) & yn[ix::DELTA].lt(zero);
-        let release = delta_old.lt(zero) & yn[ix::DELTA].eq(zero);
-        let k1f = P::from_f64((k + 1) as f64);
+        self.record(
+            grid,
+            k,
+            [lock, unlock, engage, release].map(|m| m & active),
+            at,
+        );
+        seq!(i in 0..11 {
+            self.s.y[i] = P::select(active, yn[i], self.s.y[i]);
+            self.s.carry[i] = P::select(active, carry[i], self.s.carry[i]);
+        });
+        self.s.mode = P::select(active, new_mode, mode);
+        self.s.owc = P::select(active, owc, r.owc);
+    }
+
+    /// Event metrics: the first located time (k + φ)·dt in each window, kept
+    /// as the step index k and the fraction φ (exact in f32 at any k).
+    #[inline(always)]
+    fn record(&mut self, grid: &Grid, k: usize, happened: [Mask<W>; 4], at: P<E, W>) {
+        let kf = P::from_f64(k as f64);
+        let unset = P::from_f64(UNSET);
         for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
-            if k + 1 < k0 || k + 1 > k1 {
-                continue;
-            }
-            for (e, happened) in [lock, unlock, engage, release].into_iter().enumerate() {
+            let inside = in_window(k, k0, k1, at);
+            for (e, &happened) in happened.iter().enumerate() {
                 let cur = self.acc.events[w][e];
-                let unset = cur.eq(P::from_f64(UNSET));
-                self.acc.events[w][e] = P::select(happened & unset, k1f, cur);
+                let first = happened & inside & cur.eq(unset);
+                self.acc.events[w][e] = P::select(first, kf, cur);
+                self.acc.event_frac[w][e] = P::select(first, at, self.acc.event_frac[w][e]);
             }
         }
+    }
 
-        self.s.y = yn;
-        self.s.carry = carry;
-        self.s.mode = new_mode;
-        *u0 = u1;
-        signals
+    /// Moves the lanes `passed` on to their next schedule kink (the list ends
+    /// in a sentinel, where they stay).
+    fn next_kinks(&mut self, passed: Mask<W>) {
+        if !passed.any() {
+            return;
+        }
+        for lane in 0..W {
+            if passed.0[lane] {
+                let i = (self.s.kink.0[lane].to_f64() as usize + 1).min(KINKS - 1);
+                self.s.kink.0[lane] = E::from_f64(i as f64);
+                self.s.next_kink.0[lane] = self.c.kink_step[i].0[lane];
+                self.s.next_kink_frac.0[lane] = self.c.kink_frac[i].0[lane];
+            }
+        }
     }
 
     /// Steps k0..k1.
@@ -678,7 +1033,11 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// The sample at t_end, which no step takes.
     fn final_sample(&mut self, grid: &Grid) -> [P<E, W>; sig::N] {
         let u = self.controls(grid.steps);
-        let (_, signals) = self.rhs(&u, &self.s.y, self.s.mode);
+        let r = Regime {
+            mode: self.s.mode,
+            owc: self.s.owc,
+        };
+        let (_, signals) = self.rhs(&u, &self.s.y, &r);
         self.sample(grid, grid.steps, &signals);
         signals
     }
@@ -698,6 +1057,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                 })
             }),
             events: a.events.map(|w| w.map(|k| v(&k))),
+            event_frac: a.event_frac.map(|w| w.map(|f| v(&f))),
             clutch_energy: a.clutch_energy.map(|e| v(&e)),
             mode_at_up_end: v(&a.mode_at_up_end),
             delta_at_down_end: v(&a.delta_at_down_end),
@@ -705,6 +1065,135 @@ impl<E: Element, const W: usize> Group<E, W> {
             overspeed: a.overspeed.0[lane],
         }
         .outcome(dt, E::PRECISION)
+    }
+}
+
+/// Whether (k + φ)·dt, φ ∈ [0, 1], lies in the window of samples k0..=k1.
+#[inline(always)]
+fn in_window<E: Element, const W: usize>(k: usize, k0: usize, k1: usize, phi: P<E, W>) -> Mask<W> {
+    let all = Mask::splat(true);
+    let none = Mask::splat(false);
+    let after = if k >= k0 {
+        all
+    } else if k + 1 == k0 {
+        phi.ge(P::from_f64(1.0))
+    } else {
+        none
+    };
+    let before = if k < k1 {
+        all
+    } else if k == k1 {
+        phi.le(P::from_f64(0.0))
+    } else {
+        none
+    };
+    after & before
+}
+
+/// The cubic Hermite interpolant of a (sub)step of length h from y0 (slope
+/// f0) to y1 (slope f1) at θ ∈ [0, 1]:
+/// y(θ) = (1−θ)·y0 + θ·y1 + θ(θ−1)·[(1−2θ)(y1−y0) + (θ−1)·h·f0 + θ·h·f1].
+/// Exact for cubics; with RK4's ends, its error is O(h⁴), the order of the
+/// integrator's global error.
+#[inline(always)]
+fn dense<E: Element, const W: usize>(
+    y0: &[P<E, W>; ix::N],
+    f0: &[P<E, W>; ix::N],
+    y1: &[P<E, W>; ix::N],
+    f1: &[P<E, W>; ix::N],
+    h: P<E, W>,
+    theta: P<E, W>,
+) -> [P<E, W>; ix::N] {
+    let one = P::from_f64(1.0);
+    let two = P::from_f64(2.0);
+    let tm1 = theta - one;
+    let bump = theta * tm1;
+    let mut out = *y0;
+    seq!(i in 0..11 {
+        let diff = y1[i] - y0[i];
+        out[i] = y0[i] + theta * diff
+            + bump * ((one - two * theta) * diff + tm1 * h * f0[i] + theta * h * f1[i]);
+    });
+    out
+}
+
+/// The root θ ∈ [0, 1] of a guard over a pass, from g(0) inside (> 0) and g(1)
+/// past the threshold (see `ended`), by a fixed number of Illinois
+/// (modified regula falsi) iterations: each keeps a bracket [a, b] with g(a)
+/// inside and g(b) past, and halves the retained end's value when the same end
+/// moves twice. Where the secant lands very close to the root at once, a then
+/// converges while b stays put (halving |g(b)| down to |g(a)| would take more
+/// iterations than there are), so one last evaluation steps from a by twice
+/// the secant's correction, past the root of a nearly linear guard, and takes
+/// that point for b if it is past. Returns b, the earliest point known to be
+/// past the threshold, so that every switch starts its new regime inside it
+/// (no switch fires again at once); for a strict guard that is exactly 0 at
+/// a (the stuck clutch at |λ| = μ_s·N, seen in f64), a itself. Branch-free;
+/// lanes without a bracket get garbage the caller discards.
+#[inline(always)]
+fn illinois<E: Element, const W: usize>(
+    g: impl Fn(P<E, W>) -> P<E, W>,
+    g_start: P<E, W>,
+    g_end: P<E, W>,
+    strict: Mask<W>,
+) -> P<E, W> {
+    let zero = P::from_f64(0.0);
+    let half = P::from_f64(0.5);
+    let (mut a, mut b) = (zero, P::from_f64(1.0));
+    let (mut ga, mut gb) = (g_start, g_end);
+    // +1 where a moved last, −1 where b did.
+    let mut side = zero;
+    for _ in 0..LOCATE_ITERATIONS {
+        let denom = ga - gb;
+        let secant = a + ga * (b - a) / denom;
+        let x = P::select(denom.gt(zero), secant.clamp(a, b), half * (a + b));
+        let gx = g(x);
+        let past = (strict & gx.lt(zero)) | (!strict & gx.le(zero));
+        ga = P::select(past & side.lt(zero), half * ga, ga);
+        gb = P::select(!past & side.gt(zero), half * gb, gb);
+        b = P::select(past, x, b);
+        gb = P::select(past, gx, gb);
+        a = P::select(past, a, x);
+        ga = P::select(past, ga, gx);
+        side = P::select(past, P::from_f64(-1.0), P::from_f64(1.0));
+    }
+    let denom = ga - gb;
+    let two = P::from_f64(2.0);
+    let step = P::select(denom.gt(zero), two * ga * (b - a) / denom, zero);
+    let x = (a + step).clamp(a, b);
+    let gx = g(x);
+    let past = (strict & gx.lt(zero)) | (!strict & gx.le(zero));
+    // A strict guard (< 0 past) that evaluates to exactly 0 at a is at its root.
+    P::select(past, x, P::select(ga.eq(zero), a, b))
+}
+
+/// Lane-wise choice between two (sub)steps.
+#[inline(always)]
+fn select_sub<E: Element, const W: usize>(m: Mask<W>, t: &Sub<E, W>, f: &Sub<E, W>) -> Sub<E, W> {
+    let mut out = *f;
+    seq!(i in 0..11 {
+        out.y[i] = P::select(m, t.y[i], f.y[i]);
+        out.carry[i] = P::select(m, t.carry[i], f.carry[i]);
+    });
+    out.u1 = select_controls(m, &t.u1, &f.u1);
+    out.energy = P::select(m, t.energy, f.energy);
+    out
+}
+
+/// Lane-wise choice between two sets of controls.
+#[inline(always)]
+fn select_controls<E: Element, const W: usize>(
+    m: Mask<W>,
+    t: &Controls<E, W>,
+    f: &Controls<E, W>,
+) -> Controls<E, W> {
+    Controls {
+        fuel1: P::select(m, t.fuel1, f.fuel1),
+        fuel2: P::select(m, t.fuel2, f.fuel2),
+        pressure: P::select(m, t.pressure, f.pressure),
+        normal: P::select(m, t.normal, f.normal),
+        theta1: P::select(m, t.theta1, f.theta1),
+        theta2: P::select(m, t.theta2, f.theta2),
     }
 }
 
@@ -729,8 +1218,98 @@ struct Planetary<E, const W: usize> {
     t_m: [P<E, W>; 2],
     t_out: P<E, W>,
     mast_in: P<E, W>,
+    omega_r1: P<E, W>,
     omega_r2: P<E, W>,
     delta_rate: P<E, W>,
+    /// −(k_o δ + k_o3 δ³) − c_o ω_R1: τ_o before its max(0, ·).
+    owc_raw: P<E, W>,
     tau_o: P<E, W>,
     q0: [P<E, W>; 2],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    type P1 = Pack<f64, 1>;
+
+    /// A flywheel braked by Coulomb and viscous friction, ω' = −a − b·ω, whose
+    /// speed reaches 0 at t* = ln((ω0 + a/b)/(a/b))/b, integrated by RK4 and
+    /// located by the lockstep's own dense output and Illinois iteration. The
+    /// located time's error is the state error at t* over the slope there
+    /// (|ω'(t*)| = a): RK4's global error, t*·b⁵h⁴/120·(ω0 + a/b) for this
+    /// linear problem, plus the cubic Hermite's h⁴/384·max|ω''''| =
+    /// h⁴/384·(ω0 + a/b)·b⁴; so |t − t*| ≤ (0.0082 + 0.0026)·h⁴/3 ≈ 0.0036·h⁴
+    /// here, and we allow 0.004·h⁴ (plus rounding).
+    #[test]
+    fn a_braked_flywheel_stops_where_the_closed_form_says() {
+        let (w0, a, b): (f64, f64, f64) = (10.0, 3.0, 0.5);
+        let t_star = ((w0 + a / b) / (a / b)).ln() / b;
+        let f = |w: f64| -a - b * w;
+        let mut errors = Vec::new();
+        for h in [0.1, 0.05, 0.025] {
+            let (mut t, mut w) = (0.0, w0);
+            let located = loop {
+                let k1 = f(w);
+                let k2 = f(w + 0.5 * h * k1);
+                let k3 = f(w + 0.5 * h * k2);
+                let k4 = f(w + h * k3);
+                let w1 = w + h / 6.0 * (k1 + 2.0 * (k2 + k3) + k4);
+                if w1 <= 0.0 {
+                    let lift = |x: f64| {
+                        let mut y = [P1::from_f64(0.0); ix::N];
+                        y[0] = P1::from_f64(x);
+                        y
+                    };
+                    let (y0, f0, y1, fe) = (lift(w), lift(k1), lift(w1), lift(f(w1)));
+                    let g = |th: P1| dense(&y0, &f0, &y1, &fe, P1::from_f64(h), th)[0];
+                    let no = Mask::splat(false);
+                    let theta = illinois(g, P1::from_f64(w), P1::from_f64(w1), no).0[0];
+                    break t + theta * h;
+                }
+                t += h;
+                w = w1;
+            };
+            let err = (located - t_star).abs();
+            assert!(
+                err <= 0.004 * h.powi(4) + 1e-13,
+                "h = {h}: located {located}, closed form {t_star}, error {err:e}"
+            );
+            errors.push(err);
+        }
+        // Fourth order: halving h divides the error by about 16.
+        assert!(errors[0] / errors[2] > 64.0, "errors {errors:?}");
+    }
+
+    /// A guard that reaches its threshold exactly at the step end is located
+    /// there (θ = 1), and a linear one at its root.
+    #[test]
+    fn illinois_finds_roots_at_and_inside_the_step_end() {
+        let no = Mask::<1>::splat(false);
+        let at_end = illinois(
+            |th: P1| P1::from_f64(1.0) - th,
+            P1::from_f64(1.0),
+            P1::from_f64(0.0),
+            no,
+        );
+        assert_eq!(at_end.0[0], 1.0);
+        let g = |th: P1| P1::from_f64(0.25) - th;
+        let inside = illinois(g, P1::from_f64(0.25), P1::from_f64(-0.75), no);
+        assert!((inside.0[0] - 0.25).abs() <= 1e-15, "{:?}", inside);
+    }
+
+    /// Located times in a window of samples k0..=k1: (k + φ)·dt inside
+    /// [k0, k1] in steps, the ends included.
+    #[test]
+    fn windows_hold_located_times_by_step_and_fraction() {
+        let at = |phi: f64| P1::from_f64(phi);
+        let holds = |k, phi| in_window(k, 10, 20, at(phi)).0[0];
+        assert!(!holds(8, 1.0));
+        assert!(!holds(9, 0.5));
+        assert!(holds(9, 1.0));
+        assert!(holds(10, 0.0));
+        assert!(holds(19, 1.0));
+        assert!(holds(20, 0.0));
+        assert!(!holds(20, 0.5));
+    }
 }

@@ -21,7 +21,7 @@ use crate::model::rhs::SIGNAL_NAMES;
 use crate::results::AtomicFile;
 pub use crate::results::fmt_float;
 
-pub use check::{bench_table, validation_table};
+pub use check::{bench_table, validation_table, work_precision_plot, work_precision_table};
 
 /// `x` with `sig` significant digits, without exponent where it reads well.
 pub fn sig(x: f64, sig: usize) -> String {

@@ -637,3 +637,100 @@ mod tests {
         assert!(contours(&xs, &ys, &values, &[0.5]).is_empty());
     }
 }
+
+/// One line of a log-log chart: labelled points (x, y, point label).
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64, String)>,
+}
+
+/// A log-log chart of lines through labelled points (the work-precision
+/// diagram: error against runs/s, one line per backend and precision).
+pub fn log_log(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), PlotError> {
+    let all = || series.iter().flat_map(|s| s.points.iter());
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    let range = |vals: Vec<f64>| {
+        let lo = vals
+            .iter()
+            .copied()
+            .filter(|v| positive(*v))
+            .fold(f64::INFINITY, f64::min);
+        let hi = vals
+            .iter()
+            .copied()
+            .filter(|v| positive(*v))
+            .fold(0.0, f64::max);
+        if lo.is_finite() {
+            (lo / 2.0, hi * 2.0)
+        } else {
+            (1e-6, 1.0)
+        }
+    };
+    let (x0, x1) = range(all().map(|p| p.0).collect());
+    let (y0, y1) = range(all().map(|p| p.1).collect());
+    render(path, MAP_SIZE, |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 20))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 14))
+            .draw()
+            .map_err(err)?;
+        for (k, s) in series.iter().enumerate() {
+            let c = CATEGORY[k % CATEGORY.len()];
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .filter(|p| positive(p.0) && positive(p.1))
+                .map(|p| (p.0, p.1))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
+                .map_err(err)?
+                .label(&s.name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
+                .map_err(err)?;
+            chart
+                .draw_series(
+                    s.points
+                        .iter()
+                        .filter(|p| positive(p.0) && positive(p.1))
+                        .map(|p| {
+                            Text::new(
+                                p.2.clone(),
+                                (p.0, p.1),
+                                (FONT, 12).into_font().color(&BLACK),
+                            )
+                        }),
+                )
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FONT, 14))
+            .draw()
+            .map_err(err)
+    })
+}

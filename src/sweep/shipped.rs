@@ -24,6 +24,15 @@ pub fn upshift_grid() -> SweepPlan {
     .expect("the shipped upshift grid is valid")
 }
 
+/// The shipped 32³ downshift grid.
+pub fn downshift_grid() -> SweepPlan {
+    SweepPlan::parse(
+        include_str!("../../sweeps/downshift-grid.toml"),
+        "sweeps/downshift-grid.toml",
+    )
+    .expect("the shipped downshift grid is valid")
+}
+
 /// The shipped paper pipelines as plans.
 pub fn paper() -> Vec<SweepPlan> {
     PAPER

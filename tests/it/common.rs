@@ -17,14 +17,12 @@ pub fn stderr(o: &Output) -> String {
 /// Whether the GPU tests must find an adapter (`SHIFTSWEEP_REQUIRE_GPU=1`,
 /// set by `.ci/run`, where lavapipe is installed): then a missing adapter
 /// fails the test instead of skipping it.
-#[allow(dead_code)] // not every test binary has GPU tests
 pub fn require_gpu() -> bool {
     std::env::var("SHIFTSWEEP_REQUIRE_GPU").is_ok_and(|v| v == "1")
 }
 
 /// The one skip of a GPU test: a note on stderr, or a failure when
 /// [`require_gpu`].
-#[allow(dead_code)]
 pub fn skip_gpu(why: &str) {
     assert!(!require_gpu(), "SHIFTSWEEP_REQUIRE_GPU=1, but {why}");
     eprintln!("skipped: {why}");

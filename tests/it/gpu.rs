@@ -3,9 +3,6 @@
 //! a Vulkan (or Metal, DX12) adapter of any kind, lavapipe included, and says
 //! "skipped" on stderr where there is none.
 
-#[allow(dead_code)]
-mod common;
-
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -14,7 +11,7 @@ use shiftsweep::gpu::layout::RunState;
 use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request, source};
 use shiftsweep::integrate::consts::RunConsts;
 use shiftsweep::integrate::{Precision, budget, lockstep};
-use shiftsweep::metrics::{Outcome, Response, Status};
+use shiftsweep::metrics::{Outcome, Status};
 use shiftsweep::model::{Model, Params};
 use shiftsweep::sweep::SweepPlan;
 
@@ -143,6 +140,18 @@ fn kernel_constants_match_the_host() {
             shiftsweep::metrics::UNSET,
             "UNSET in {precision:?}"
         );
+        use shiftsweep::integrate::lockstep as ls;
+        for (name, v) in [
+            ("OWC_FREE", ls::OWC_FREE),
+            ("OWC_LOADED", ls::OWC_LOADED),
+            ("OWC_SEPARATING", ls::OWC_SEPARATING),
+            ("PASSES", ls::PASSES as f64),
+            ("LOCATE_ITERATIONS", ls::LOCATE_ITERATIONS as f64),
+            ("GUARDS", ls::GUARDS as f64),
+            ("KINKS", shiftsweep::integrate::consts::KINKS as f64),
+        ] {
+            assert_eq!(constant(&module, name), v, "{name} in {precision:?}");
+        }
     }
 }
 
@@ -152,7 +161,7 @@ fn kernel(precision: Precision) -> Option<Kernel> {
     match shiftsweep::gpu::adapter::choose(Request::Gpu, None, precision) {
         Ok(a) => Some(Kernel::new(a, precision).expect("the adapter opens")),
         Err(AdapterError::None) => {
-            common::skip_gpu("no Vulkan, Metal or DX12 adapter on this machine");
+            crate::common::skip_gpu("no Vulkan, Metal or DX12 adapter on this machine");
             None
         }
         Err(AdapterError::NoF64 { adapter }) => {
@@ -217,48 +226,18 @@ fn check_all(models: &[Model], low: &[Outcome], high: &[Outcome], what: &str) {
     );
 }
 
-/// The kernel within the f32 budget of the f64 run wherever the CPU twin is;
-/// where the twin is not (the budget's open item: a one-way-clutch engagement
-/// moved within a step, unseen in the event times), the kernel misses it on
-/// the same responses and both stay within the shifted-switch allowance.
-/// Returns how many runs are of that kind.
+/// The kernel and the CPU twin, both f32, each within the f32 budget of the
+/// f64 run: with every switch located, a switch that moves between precisions
+/// shows in the event times, and the budget allows for it from there.
 fn check_against_f64(
     models: &[Model],
     kernel: &[Outcome],
     twin: &[Outcome],
     exact: &[Outcome],
     what: &str,
-) -> usize {
-    let mut open_item = 0;
-    for (i, m) in models.iter().enumerate() {
-        let names = |r: Result<(), Vec<budget::Violation>>| -> Vec<String> {
-            r.err()
-                .unwrap_or_default()
-                .into_iter()
-                .map(|v| v.response)
-                .collect()
-        };
-        let k = names(budget::check(m, &kernel[i], &exact[i]));
-        let t = names(budget::check(m, &twin[i], &exact[i]));
-        if k.is_empty() {
-            continue;
-        }
-        assert!(
-            !t.is_empty(),
-            "{what}, run {i}: the kernel misses the budget on {k:?}, the twin does not"
-        );
-        assert!(
-            k.iter().all(|r| t.contains(r)),
-            "{what}, run {i}: kernel {k:?}, twin {t:?}"
-        );
-        for o in [&kernel[i], &twin[i]] {
-            if let Err(v) = budget::check_with(m, o, &exact[i], true) {
-                panic!("{what}, run {i}: beyond the shifted-switch allowance: {v:#?}");
-            }
-        }
-        open_item += 1;
-    }
-    open_item
+) {
+    check_all(models, kernel, exact, &format!("{what}, kernel vs f64"));
+    check_all(models, twin, exact, &format!("{what}, twin vs f64"));
 }
 
 /// Kernel f32 against the CPU twin f32 and against the f64 lockstep run, on
@@ -285,10 +264,7 @@ fn kernel_matches_twin_and_budget() {
             models.len()
         );
         check_all(models, &k, &twin, &format!("{what}, kernel vs twin"));
-        let open = check_against_f64(models, &k, &twin, &exact, what);
-        eprintln!("{what}: {open} runs of the budget's open item (the twin's too)");
-        // The open item is rare: at most 1 % of the runs.
-        assert!(open * 100 <= models.len(), "{what}: {open} runs");
+        check_against_f64(models, &k, &twin, &exact, what);
     }
 }
 
@@ -334,7 +310,7 @@ fn split_batch_equals_one_batch() {
 }
 
 /// The f64 kernel (where the adapter has SHADER_F64) against the f64 CPU twin:
-/// the f32 budget with f64's unit roundoff (× 2⁻²⁹), event times on the same step.
+/// the f32 budget with f64's unit roundoff (× 2⁻²⁹), event times included.
 #[test]
 fn f64_kernel_matches_twin() {
     let Some(g) = gpu(Precision::F64) else { return };
@@ -347,11 +323,8 @@ fn f64_kernel_matches_twin() {
         assert_eq!(a.status, b.status);
         for (r, (x, y)) in cat.iter().zip(a.responses.iter().zip(&b.responses)) {
             match (x, y, r) {
-                (_, _, Response::Event { event, .. }) if event.time_index().is_some() => {
-                    assert_eq!(x, y, "{}", r.name())
-                }
                 (Some(x), Some(y), _) => {
-                    let tol = budget::f32_tolerance(m, *r, *y, false) * scale;
+                    let tol = budget::f32_tolerance(m, *r, *y, 0.0) * scale;
                     assert!(
                         (x - y).abs() <= tol,
                         "{}: {x} vs {y} (tolerance {tol:e})",

@@ -3,11 +3,9 @@
 //! tests that need one say "skipped" on stderr; the loader is hidden from the
 //! others (VK_ICD_FILENAMES) to give the no-adapter case everywhere.
 
-mod common;
-
 use std::process::{Command, Output};
 
-use common::{require_gpu, shiftsweep, skip_gpu, stderr};
+use crate::common::{require_gpu, shiftsweep, skip_gpu, stderr};
 
 fn shiftsweep_env(args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_shiftsweep"));

@@ -1,8 +1,7 @@
 //! The `shiftsweep simulate` command as a user runs it: output formats, the
 //! trace file, and bad input (exit status 2, a message naming the key or file).
 
-mod common;
-use common::{shiftsweep, stderr};
+use crate::common::{shiftsweep, stderr};
 
 #[test]
 fn simulate_prints_every_response_and_the_status() {

@@ -4,17 +4,15 @@
 //! indices match the closed forms of the linear function it is fitted to,
 //! the CSV, and a resumed scheme that gives the same numbers.
 
-mod common;
-
 use std::path::Path;
 
-use common::{shiftsweep, stderr};
+use crate::common::{shiftsweep, stderr};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-const SPEC: &str = include_str!("data/sobol-sensitivity.toml");
+const SPEC: &str = include_str!("../data/sobol-sensitivity.toml");
 
 #[test]
 fn indices_of_the_simulator_and_of_the_surface() {

@@ -3,8 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-mod common;
-use common::{shiftsweep, stderr};
+use crate::common::{shiftsweep, stderr};
 
 fn seed_up() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/seed_upshift_tables_6_8.csv")

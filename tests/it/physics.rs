@@ -2,11 +2,14 @@
 //! convergence of the lockstep integrator to the reference, the f32 budget, and
 //! the run statuses of §10.
 
+use shiftsweep::backend::{Backend, CpuLockstep};
 use shiftsweep::integrate::reference::{self, EventKind, Tolerance};
 use shiftsweep::integrate::{Precision, budget, lockstep};
-use shiftsweep::metrics::{EventMetric, Metric, Response, Status, catalogue};
+use shiftsweep::metrics::{Metric, Response, Status, catalogue};
 use shiftsweep::model::rhs::{ClutchMode, sig};
 use shiftsweep::model::{Model, Params, ix};
+use shiftsweep::sweep::shipped;
+use shiftsweep::workprecision::{self, Class};
 
 fn model(overrides: &[&str]) -> Model {
     let mut p = Params::default();
@@ -156,63 +159,56 @@ fn energy_ledger_closes() {
     assert!(l.projection_loss.abs() < 1e-3, "{l:?}");
 }
 
-/// Convergence (§11): at dt = 2e-3 … 2.5e-4 the lockstep responses approach the
-/// reference sampled on the same grid; event times are late by 0 to dt (§8);
-/// at dt = 1e-3 overshoots, peak-to-peaks and lock/unlock times agree to 1 %.
-/// Responses near zero are compared with a floor of 1e-3 of the signal's scale.
+/// Convergence (§11, §8): with every switch and kink located, the f64
+/// lockstep integrator approaches the reference sampled on the same grid at
+/// RK4's order, event times included. Over the default run and 24 strategies
+/// drawn over both shipped grids' ranges: at dt = 1 ms every event time within
+/// 1e-5 s (MODEL.md §11) and every response within `reference_tolerance`; from
+/// 4 ms to 1 ms the worst error of every response class falls at order ≥ 3
+/// (the worst relative error and the worst event time each by ≥ 4³).
 #[test]
 fn lockstep_converges_to_reference() {
-    let base = Model::default();
-    let scales = signal_scales(&base);
+    let plans = [shipped::upshift_grid(), shipped::downshift_grid()];
+    let mut params = vec![Params::default()];
+    params.extend(workprecision::draw(&plans, 24, 0x5eed).unwrap());
+    let cpu = CpuLockstep {
+        precision: Precision::F64,
+    };
     let cat = catalogue();
-    let mut aggregate = Vec::new();
-    for dt in [2e-3, 1e-3, 5e-4, 2.5e-4] {
-        let m = model(&[&format!("sim.dt={dt}")]);
-        let r = reference::run(&m, tol(1e-11)).outcome;
-        let o = lockstep::run(std::slice::from_ref(&m), Precision::F64)
-            .unwrap()
-            .remove(0);
-        let mut worst = 0.0f64;
-        for (i, resp) in cat.iter().enumerate() {
-            let (Some(x), Some(y)) = (o.responses[i], r.responses[i]) else {
-                assert_eq!(
-                    o.responses[i].is_some(),
-                    r.responses[i].is_some(),
-                    "{}",
-                    resp.name()
-                );
-                continue;
-            };
-            let rel = match *resp {
-                Response::Signal { signal, metric, .. } if metric != Metric::PeakRate => {
-                    (x - y).abs() / y.abs().max(1e-3 * scales[signal])
+    let mut worst = Vec::new();
+    for dt in [4e-3, 1e-3] {
+        let models = workprecision::at_dt(&params, dt).unwrap();
+        let want = workprecision::reference_outcomes(&models, &|_| {});
+        let got = cpu.run(&models, &|_| {});
+        let p = workprecision::measure(&cpu, &models, &want, &|_| {});
+        assert_eq!(p.status_mismatches, 0, "dt {dt}");
+        let event = p.class(Class::EventTime).worst;
+        worst.push((p.worst_relative(), event));
+        if dt == 1e-3 {
+            assert!(event <= 1e-5, "event times off by {event:e} s at 1 ms");
+            for (k, m) in models.iter().enumerate() {
+                for (i, r) in cat.iter().enumerate() {
+                    if let (Some(x), Some(y)) = (got[k].responses[i], want[k].responses[i]) {
+                        let tol = budget::reference_tolerance(m, *r, y, Precision::F64, 0.0);
+                        assert!(
+                            (x - y).abs() <= tol,
+                            "run {k}, {}: {x} vs {y} (tolerance {tol:e})",
+                            r.name()
+                        );
+                    }
                 }
-                Response::Event {
-                    event: EventMetric::ClutchEnergy,
-                    ..
-                } => (x - y).abs() / y.abs(),
-                Response::Event { .. } => {
-                    assert!(
-                        x >= y - 1e-6 && x <= y + dt + 1e-6,
-                        "{} at dt {dt}: {x} vs {y}",
-                        resp.name()
-                    );
-                    (x - y).abs() / y
-                }
-                Response::Signal { .. } => continue,
-            };
-            if dt == 1e-3 {
-                assert!(rel <= 1e-2, "{} at dt = 1e-3: {x} vs {y}", resp.name());
             }
-            worst = worst.max(rel);
         }
-        aggregate.push(worst);
     }
+    let order = 64.0;
     assert!(
-        aggregate[3] < aggregate[0],
-        "worst relative errors {aggregate:?}"
+        worst[0].0 >= order * worst[1].0,
+        "worst relative errors {worst:?}"
     );
-    assert!(aggregate[3] <= 1e-3, "worst relative errors {aggregate:?}");
+    assert!(
+        worst[0].1 >= order * worst[1].1,
+        "worst event times {worst:?}"
+    );
 }
 
 fn random_points(n: usize, seed: u64) -> Vec<Model> {
@@ -241,14 +237,12 @@ fn random_points(n: usize, seed: u64) -> Vec<Model> {
 }
 
 /// f32 lockstep against f64 lockstep within the budget of `integrate::budget`
-/// (the error budget the GPU kernel has to meet), at the defaults and at 95
-/// random points of the seed's timing ranges. (At 255 points one run, 186 of
-/// seed 7, exceeds the tight budget by 1.3× on two down-window overshoots with
-/// identical first-event times: see the open item in `integrate::budget`.)
+/// (the error budget the GPU kernel has to meet), at the defaults and at 255
+/// random points of the seed's timing ranges.
 #[test]
 fn f32_within_budget() {
     let mut models = vec![Model::default()];
-    models.extend(random_points(95, 7));
+    models.extend(random_points(255, 7));
     let low = lockstep::run(&models, Precision::F32).unwrap();
     let high = lockstep::run(&models, Precision::F64).unwrap();
     for (i, m) in models.iter().enumerate() {
@@ -305,5 +299,42 @@ fn blow_up_is_non_finite() {
     ] {
         assert_eq!(o.status, Status::NonFinite);
         assert!(o.responses.iter().all(Option::is_none));
+    }
+}
+
+/// Two switches inside one step: among the default run and random strategies,
+/// one where two of the reference's located events (any kind, the one-way
+/// clutch's separation and reload included) fall inside the same lockstep
+/// step at dt = 4 ms; the lockstep run locates both in turn, so the event
+/// times there match the reference within `reference_tolerance`.
+#[test]
+fn two_switches_in_one_step_are_both_located() {
+    let dt = 4e-3;
+    let mut candidates = vec![model(&[&format!("sim.dt={dt}")])];
+    candidates.extend(random_points(64, 21).into_iter().map(|m| {
+        let mut p = m.params.clone();
+        p.apply_override(&format!("sim.dt={dt}")).unwrap();
+        Model::new(p).unwrap()
+    }));
+    let found = candidates.iter().find_map(|m| {
+        let r = reference::run(m, tol(1e-10));
+        let shared = r
+            .events
+            .windows(2)
+            .any(|w| (w[0].t / dt).floor() == (w[1].t / dt).floor());
+        shared.then_some((m, r))
+    });
+    let (m, r) = found.expect("a strategy with two switches in one 4 ms step");
+    let o = lockstep::run(std::slice::from_ref(m), Precision::F64)
+        .unwrap()
+        .remove(0);
+    for (i, resp) in catalogue().iter().enumerate() {
+        if let (Response::Event { event, .. }, Some(x), Some(y)) =
+            (*resp, o.responses[i], r.outcome.responses[i])
+            && event.time_index().is_some()
+        {
+            let tol = budget::reference_tolerance(m, *resp, y, Precision::F64, 0.0);
+            assert!((x - y).abs() <= tol, "{}: {x} vs {y}", resp.name());
+        }
     }
 }

@@ -3,11 +3,9 @@
 //! the slice CSV (the extremes where the CSV has them, no-value cells where
 //! runs failed), exact gradients, and bad input (exit status 2).
 
-mod common;
-
 use std::path::Path;
 
-use common::{shiftsweep, stderr};
+use crate::common::{shiftsweep, stderr};
 use shiftsweep::report::plot::{CATEGORY, MAP_SIZE, NO_VALUE, TRACE_SIZE, colour, map_frame};
 use shiftsweep::sweep::SweepPlan;
 
@@ -29,7 +27,7 @@ fn map_at(spec: &Path, out: &Path, data: &Path, at: &str) -> std::process::Outpu
     ])
 }
 
-const GRID: &str = include_str!("data/map-grid.toml");
+const GRID: &str = include_str!("../data/map-grid.toml");
 
 /// The synthetic response: y = −(u − 0.5)² − 2(v + 1/3)² + w in coded
 /// units, its maximum inside the slice at level indices (6, 2) and its

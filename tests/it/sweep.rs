@@ -32,7 +32,7 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 /// A 4×3×3 grid over the upshift timings and the clutch pressure (a model key).
-const GRID: &str = include_str!("data/small-grid.toml");
+const GRID: &str = include_str!("../data/small-grid.toml");
 
 fn sweep(dir: &Path, spec: &Path, out: &str, extra: &[&str], threads: Option<usize>) -> PathBuf {
     let out = dir.join(out);

@@ -1,0 +1,18 @@
+//! The integration tests, one module per area, in one test binary (one link
+//! of the library and its dependencies instead of one per file).
+
+mod common;
+
+mod architecture;
+mod cli;
+mod cli_fit;
+mod cli_gpu;
+mod cli_optimize;
+mod gpu;
+mod map;
+mod objectives;
+mod optimize;
+mod physics;
+mod rsm;
+mod sensitivity;
+mod sweep;
