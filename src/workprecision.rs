@@ -78,9 +78,7 @@ impl Class {
 pub fn error(m: &Model, r: Response, x: f64, y: f64) -> f64 {
     let d = (x - y).abs();
     match r {
-        Response::Signal { signal, .. } => {
-            d / y.abs().max(1e-3 * budget::condition_scales(m)[signal])
-        }
+        Response::Signal { signal, .. } => d / y.abs().max(budget::near_zero(m, signal)),
         Response::Event {
             event: EventMetric::ClutchEnergy,
             ..

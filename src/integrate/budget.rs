@@ -287,6 +287,12 @@ const CONVERGED: f64 = 1e-3;
 const CONVERGED_TIME: f64 = 1e-6;
 /// The floor of that comparison, as a fraction of the signal's scale C_s.
 const CONVERGED_FLOOR: f64 = 1e-3;
+/// The scale below which a response of `signal` is compared absolutely, not
+/// relatively: 1e-3 of the signal's condition scale C_s (MODEL.md §11).
+pub fn near_zero(m: &Model, signal: usize) -> f64 {
+    CONVERGED_FLOOR * condition_scales(m)[signal]
+}
+
 /// The order in dt of the lockstep integrator's error once every switch and
 /// kink is located: RK4's, whose dense output (cubic Hermite) locates the
 /// switches to the same order.
@@ -323,11 +329,7 @@ pub fn reference_tolerance(
     let scale = (dt / 1e-3).powi(ORDER).max(1.0);
     let base = match response {
         Response::Signal { signal, .. } => {
-            CONVERGED
-                * scale
-                * value
-                    .abs()
-                    .max(CONVERGED_FLOOR * condition_scales(m)[signal])
+            CONVERGED * scale * value.abs().max(near_zero(m, signal))
         }
         Response::Event {
             event: EventMetric::ClutchEnergy,

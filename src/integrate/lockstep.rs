@@ -148,8 +148,9 @@ const _: () = assert!(
 
 /// Lanes per group in f32: 8, one AVX register of floats. With the located
 /// events' passes in the step, LLVM scalarises much of the 16-lane f32 step
-/// (measured: 196 runs/s against 554 before the passes), while 8 lanes stay
-/// vectorised; issue 16 (throughput) is where 16 lanes come back.
+/// (`perf`: about 1,700 vmulss against 825 vmulps; 196 runs/s against 554
+/// before the passes), while 8 lanes run at 497 runs/s on the same machine;
+/// issue 16 (throughput) is where 16 lanes come back.
 pub const LANES_F32: usize = 8;
 /// Lanes per group in f64: one AVX-512 register of 8 doubles.
 pub const LANES_F64: usize = 8;

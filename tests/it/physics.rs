@@ -164,8 +164,8 @@ fn energy_ledger_closes() {
 /// RK4's order, event times included. Over the default run and 24 strategies
 /// drawn over both shipped grids' ranges: at dt = 1 ms every event time within
 /// 1e-5 s (MODEL.md §11) and every response within `reference_tolerance`; from
-/// 4 ms to 1 ms the worst error of every response class falls at order ≥ 3
-/// (the worst relative error and the worst event time each by ≥ 4³).
+/// 4 ms to 1 ms the worst relative error and the worst event-time error each
+/// fall by ≥ 4³ (order ≥ 3).
 #[test]
 fn lockstep_converges_to_reference() {
     let plans = [shipped::upshift_grid(), shipped::downshift_grid()];
@@ -180,25 +180,33 @@ fn lockstep_converges_to_reference() {
         let models = workprecision::at_dt(&params, dt).unwrap();
         let want = workprecision::reference_outcomes(&models, &|_| {});
         let got = cpu.run(&models, &|_| {});
-        let p = workprecision::measure(&cpu, &models, &want, &|_| {});
-        assert_eq!(p.status_mismatches, 0, "dt {dt}");
-        let event = p.class(Class::EventTime).worst;
-        worst.push((p.worst_relative(), event));
-        if dt == 1e-3 {
-            assert!(event <= 1e-5, "event times off by {event:e} s at 1 ms");
-            for (k, m) in models.iter().enumerate() {
-                for (i, r) in cat.iter().enumerate() {
-                    if let (Some(x), Some(y)) = (got[k].responses[i], want[k].responses[i]) {
-                        let tol = budget::reference_tolerance(m, *r, y, Precision::F64, 0.0);
-                        assert!(
-                            (x - y).abs() <= tol,
-                            "run {k}, {}: {x} vs {y} (tolerance {tol:e})",
-                            r.name()
-                        );
-                    }
+        let (mut relative, mut event) = (0.0f64, 0.0f64);
+        for (k, m) in models.iter().enumerate() {
+            assert_eq!(got[k].status, want[k].status, "run {k} at dt {dt}");
+            for (i, r) in cat.iter().enumerate() {
+                let (Some(x), Some(y)) = (got[k].responses[i], want[k].responses[i]) else {
+                    continue;
+                };
+                let e = workprecision::error(m, *r, x, y);
+                if Class::of(*r).absolute() {
+                    event = event.max(e);
+                } else {
+                    relative = relative.max(e);
+                }
+                if dt == 1e-3 {
+                    let tol = budget::reference_tolerance(m, *r, y, Precision::F64, 0.0);
+                    assert!(
+                        (x - y).abs() <= tol,
+                        "run {k}, {}: {x} vs {y} (tolerance {tol:e})",
+                        r.name()
+                    );
                 }
             }
         }
+        if dt == 1e-3 {
+            assert!(event <= 1e-5, "event times off by {event:e} s at 1 ms");
+        }
+        worst.push((relative, event));
     }
     let order = 64.0;
     assert!(
