@@ -15,6 +15,7 @@ pub mod report;
 pub mod results;
 pub mod rsm;
 pub mod sensitivity;
+pub mod slurm;
 pub mod suggest;
 pub mod sweep;
 pub mod validate;

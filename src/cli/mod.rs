@@ -18,6 +18,8 @@ mod optimize;
 mod run;
 mod sensitivity;
 mod simulate;
+mod slurm;
+mod status;
 mod sweep;
 mod validate;
 
@@ -40,6 +42,10 @@ enum Command {
     Sweep(sweep::Args),
     /// Rejoins the parts of a sharded sweep into the unsharded file.
     Merge(merge::Args),
+    /// A sweep as a Slurm job array (FILE.csv.slurm/), submitted with --submit.
+    Slurm(slurm::Args),
+    /// Where a sharded sweep stands: rows done per part, what is missing.
+    Status(status::Args),
     /// Fits a response surface to a results CSV and prints its ANOVA.
     Fit(fit::Args),
     /// Optimises an objective of a sweep file on its fitted surfaces or on the
@@ -70,6 +76,8 @@ impl Cli {
             Command::Simulate(a) => simulate::run(a),
             Command::Sweep(a) => sweep::run(a),
             Command::Merge(a) => merge::run(a),
+            Command::Slurm(a) => slurm::run(a),
+            Command::Status(a) => status::run(a),
             Command::Fit(a) => fit::run(a),
             Command::Optimize(a) => optimize::run(a),
             Command::Run(a) => run::run(a),
@@ -183,14 +191,26 @@ use shiftsweep::results::TableError;
 use shiftsweep::rsm::data::DataError;
 use shiftsweep::rsm::fit::FitError;
 use shiftsweep::sensitivity::study::StudyError;
+use shiftsweep::slurm::SlurmError;
 use shiftsweep::sweep::SpecError;
 use shiftsweep::sweep::merge::MergeError;
 use shiftsweep::sweep::plan::PlanError;
 use shiftsweep::sweep::run::RunError;
+use shiftsweep::sweep::shard::ShardEnvError;
 
 classify!(Input: Usage, SpecError, PlanError, ParamError, DataError, TableError, FitError,
-    LatticeError, ObjectiveError);
-classify!(Failed: std::io::Error, serde_json::Error, MapError, PlotError, StudyError);
+    LatticeError, ObjectiveError, ShardEnvError);
+classify!(Failed: std::io::Error, serde_json::Error, MapError, PlotError, StudyError,
+    status::Incomplete);
+
+impl Classify for SlurmError {
+    fn kind(&self) -> Kind {
+        match self {
+            SlurmError::Input(_) => Kind::Input,
+            SlurmError::Refused { .. } | SlurmError::Io { .. } => Kind::Failed,
+        }
+    }
+}
 
 impl<E: Classify> Classify for Within<E> {
     fn kind(&self) -> Kind {

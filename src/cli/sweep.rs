@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 
 use shiftsweep::sweep::SweepPlan;
-use shiftsweep::sweep::run::{self as sweep_run, Shard};
+use shiftsweep::sweep::run as sweep_run;
+use shiftsweep::sweep::shard::{ShardArg, shard_runs};
 
-use super::Failure;
 use super::args::{DeviceArgs, PrecisionArg, at_least, out_file, runs_line};
+use super::{Failure, usage};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -20,8 +21,14 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "f32")]
     precision: PrecisionArg,
     /// Only the runs with run % N == K (for job arrays); rejoin with `merge`.
-    #[arg(long, value_name = "K/N")]
-    shard: Option<Shard>,
+    /// `auto`: K and N from a Slurm array task's or a Kubernetes Indexed
+    /// Job's environment.
+    #[arg(long, value_name = "K/N|auto")]
+    shard: Option<ShardArg>,
+    /// Refuse to run unless the sweep file's SHA-256 is HASH (what a `slurm`
+    /// job records, so an edited file cannot mix two sweeps).
+    #[arg(long, value_name = "HASH")]
+    spec_hash: Option<String>,
     /// Continue an interrupted sweep from FILE.csv.partial.
     #[arg(long)]
     resume: bool,
@@ -35,16 +42,26 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec)?;
+    if let Some(h) = &args.spec_hash
+        && *h != plan.hash
+    {
+        return usage!(
+            "{}: its hash is {}, not the {h} that --spec-hash expects (edited since the job was prepared?)",
+            args.spec.display(),
+            plan.hash
+        );
+    }
+    let shard = args.shard.map(ShardArg::resolve).transpose()?;
     out_file("--out", &args.out)?;
     let backend = args.device.open(args.precision)?;
     let opts = sweep_run::Options {
-        shard: args.shard,
+        shard,
         resume: args.resume,
         progress: !args.quiet,
         chunk: args.chunk,
     };
     if !args.quiet {
-        let runs = sweep_run::shard_runs(plan.runs(), args.shard).len();
+        let runs = shard_runs(plan.runs(), shard).len();
         eprintln!("{}", runs_line(&plan.name, runs, backend.as_ref()));
     }
     let summary = sweep_run::run(&plan, backend.as_ref(), &opts, &args.out)?;

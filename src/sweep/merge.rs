@@ -1,12 +1,14 @@
 //! `merge`: rejoins the parts of a sharded sweep into the file the unsharded
 //! sweep would have written, after checking that the parts share one sweep
-//! file (hash) and header and that every run appears exactly once.
+//! file (hash) and header and that every run appears exactly once. A part
+//! that is not finished is named with what it holds, with the missing runs.
 
 use std::io::Write;
 use std::path::Path;
 
 use thiserror::Error;
 
+use super::parts::Part as PartState;
 use crate::results::{AtomicFile, csv as results, sidecar};
 
 #[derive(Debug, Error)]
@@ -71,9 +73,19 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
     if parts.is_empty() {
         return Err(MergeError::Mismatch("no parts to merge".into()));
     }
-    let parts: Vec<Part> = parts
+    let (finished, unfinished): (Vec<PartState>, Vec<PartState>) = parts
         .iter()
-        .map(|p| read_part(p))
+        .map(|p| PartState::read(p, None))
+        .partition(PartState::complete);
+    if finished.is_empty() {
+        return Err(MergeError::Mismatch(format!(
+            "no part is finished: {}",
+            describe(&unfinished, 0)
+        )));
+    }
+    let parts: Vec<Part> = finished
+        .iter()
+        .map(|p| read_part(&p.path))
         .collect::<Result<_, _>>()?;
     let first = &parts[0];
     let hash = &first.meta["spec"]["hash"];
@@ -123,8 +135,13 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
     let missing: Vec<usize> = (0..total).filter(|&r| slots[r].is_none()).collect();
     if !missing.is_empty() {
         let shown: Vec<String> = missing.iter().take(10).map(|r| r.to_string()).collect();
+        let parts = if unfinished.is_empty() {
+            String::new()
+        } else {
+            format!("; not finished: {}", describe(&unfinished, total))
+        };
         return Err(MergeError::Mismatch(format!(
-            "{} of {total} runs are missing: {}{}",
+            "{} of {total} runs are missing: {}{}{parts}",
             missing.len(),
             shown.join(", "),
             if missing.len() > 10 { ", …" } else { "" }
@@ -167,4 +184,13 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
     f.commit().map_err(io(out))?;
     mf.commit().map_err(io(&meta_path))?;
     Ok(total)
+}
+
+/// `a.csv: partial, 3 of 8 rows; b.csv: nothing written`.
+fn describe(parts: &[PartState], total: usize) -> String {
+    parts
+        .iter()
+        .map(|p| p.describe(total))
+        .collect::<Vec<_>>()
+        .join("; ")
 }

@@ -1,13 +1,16 @@
 //! Sweeps: the sweep file (spec), designs, validation into a plan, running a
-//! plan through a backend with shards and resume, and merging shards.
+//! plan through a backend with shards and resume, where a sharded sweep's
+//! parts stand, and merging them.
 
 pub mod design;
 pub mod expr;
 pub mod fit_choice;
 pub mod merge;
 pub mod objective;
+pub mod parts;
 pub mod plan;
 pub mod run;
+pub mod shard;
 pub mod shipped;
 pub mod spec;
 

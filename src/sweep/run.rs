@@ -14,38 +14,10 @@ use serde_json::json;
 use thiserror::Error;
 
 use super::SweepPlan;
+use super::shard::{Shard, shard_runs};
 use crate::backend::Backend;
 use crate::model::{Params, SCALAR_KEYS};
 use crate::results::{AtomicFile, csv as results, sidecar};
-
-/// `--shard K/N`: the runs with run % N == K.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    pub k: usize,
-    pub n: usize,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Shard, String> {
-        let bad = || format!("`{s}`: expected K/N with 0 ≤ K < N");
-        let (k, n) = s.split_once('/').ok_or_else(bad)?;
-        let (k, n): (usize, usize) = (
-            k.trim().parse().map_err(|_| bad())?,
-            n.trim().parse().map_err(|_| bad())?,
-        );
-        if n == 0 || k >= n {
-            return Err(bad());
-        }
-        Ok(Shard { k, n })
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.k, self.n)
-    }
-}
 
 /// How a sweep runs.
 #[derive(Clone, Debug, Default)]
@@ -97,16 +69,12 @@ struct Journal {
     backend: String,
     precision: String,
     header: String,
+    /// The runs of the whole plan (0 in journals written before this field
+    /// existed).
+    #[serde(default)]
+    runs: usize,
     /// Wall time spent on the rows already in the partial file, s.
     elapsed_s: f64,
-}
-
-/// The runs a shard holds, in plan order.
-pub fn shard_runs(total: usize, shard: Option<Shard>) -> Vec<usize> {
-    match shard {
-        None => (0..total).collect(),
-        Some(s) => (s.k..total).step_by(s.n).collect(),
-    }
 }
 
 /// Every key of a parameter set, for the meta file.
@@ -137,6 +105,7 @@ pub fn run(
         backend: backend.name().to_string(),
         precision: backend.precision().name().to_string(),
         header: header.clone(),
+        runs: plan.runs(),
         elapsed_s: 0.0,
     };
 
@@ -232,6 +201,62 @@ pub fn run(
         runs_per_s,
         meta,
     })
+}
+
+/// Where a sweep's output stands, read from its files alone (no plan).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Progress {
+    /// `out` and its meta file exist: the sweep (or shard) finished, with
+    /// `rows` rows of a `runs`-run plan.
+    Complete {
+        rows: usize,
+        runs: usize,
+        hash: String,
+        shard: Option<Shard>,
+    },
+    /// Only `out.partial` and its journal: `done` rows written, of a
+    /// `runs`-run plan (0 where an older journal did not record it).
+    Partial {
+        done: usize,
+        runs: usize,
+        hash: String,
+        shard: Option<Shard>,
+    },
+    /// Nothing readable: not started, or its files are damaged.
+    Missing,
+}
+
+/// What `out` holds: a finished file, a partial one (complete lines only, as
+/// `resume` would keep them), or nothing.
+pub fn progress(out: &Path) -> Progress {
+    let rows_in = |path: &Path| -> Option<usize> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let keep = text.rfind('\n').map_or(0, |i| i + 1);
+        Some(text[..keep].lines().count().saturating_sub(1))
+    };
+    let meta: Option<serde_json::Value> = std::fs::read(sidecar(out, ".meta.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok());
+    if let (Some(meta), Some(rows)) = (meta, rows_in(out)) {
+        return Progress::Complete {
+            rows,
+            runs: meta["runs"].as_u64().unwrap_or(0) as usize,
+            hash: meta["spec"]["hash"].as_str().unwrap_or("").to_string(),
+            shard: meta["shard"].as_str().and_then(|s| s.parse().ok()),
+        };
+    }
+    let journal: Option<Journal> = std::fs::read(sidecar(out, ".partial.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice(&b).ok());
+    match (journal, rows_in(&sidecar(out, ".partial"))) {
+        (Some(j), Some(done)) => Progress::Partial {
+            done,
+            runs: j.runs,
+            hash: j.hash,
+            shard: j.shard,
+        },
+        _ => Progress::Missing,
+    }
 }
 
 /// The meta file of a finished `out` written by this very sweep, shard,

@@ -171,6 +171,7 @@ fn lower_layers_do_not_import_higher_ones() {
                 "optimize",
                 "sensitivity",
                 "map",
+                "slurm",
                 "report",
                 "pipeline",
             ],

@@ -15,4 +15,5 @@ mod optimize;
 mod physics;
 mod rsm;
 mod sensitivity;
+mod slurm;
 mod sweep;
