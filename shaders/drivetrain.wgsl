@@ -101,6 +101,7 @@ struct Consts {
     inv_dur: array<real, 4>,
     kappa: real,
     inv_exp_den: real,
+    busy: array<real, 4>,
     kink_step: array<real, KINKS>,
     kink_frac: array<real, KINKS>,
 }
@@ -403,7 +404,7 @@ fn slip(sg: array<real, 11>, slipping: bool) -> real {
     return select(0.0, abs(sg[SIG_FRICTION_TORQUE] * sg[SIG_RING2_SPEED]), slipping);
 }
 
-fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls) -> Sub {
+fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, flat: bool) -> Sub {
     let span_ = stop - phi;
     let h = span_ * H;
     let half = 0.5 * h;
@@ -411,8 +412,12 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
     let slipping = r.mode != 0.0;
 
     let e1 = rhs(u0, y, r);
-    let u_half = controls_at(kf, phi + 0.5 * span_);
-    let u1 = controls_at(kf, stop);
+    var u_half = u0;
+    var u1 = u0;
+    if !flat {
+        u_half = controls_at(kf, phi + 0.5 * span_);
+        u1 = controls_at(kf, stop);
+    }
     let e2 = rhs(u_half, axpy(y, e1.d, half), r);
     let e3 = rhs(u_half, axpy(y, e2.d, half), r);
     let e4 = rhs(u1, axpy(y, e3.d, h), r);
@@ -643,7 +648,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
         if pass_ix == 0u {
             sub = first;
         } else {
-            sub = rk4(kf, phi, stop, y, s.carry, r, u);
+            sub = rk4(kf, phi, stop, y, s.carry, r, u, false);
         }
         let g0 = guards(r, y, u.normal);
         let g1 = guards(r, sub.y, sub.u1.normal);
@@ -678,7 +683,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
                 fired[i] = theta[i] == earliest;
             }
             let at_event = phi + earliest * (stop - phi);
-            end = rk4(kf, phi, at_event, y, s.carry, r, u);
+            end = rk4(kf, phi, at_event, y, s.carry, r, u, false);
             at = at_event;
         }
         add_energy(k, end.energy);
@@ -696,6 +701,13 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
     return u;
 }
 
+// Whether step k lies outside both shifts' busy spans (the CPU twin's
+// `flat`): its controls are those at its start, bit for bit.
+fn flat(kf: real) -> bool {
+    let next = kf + 1.0;
+    return (next < c.busy[0] || kf > c.busy[1]) && (next < c.busy[2] || kf > c.busy[3]);
+}
+
 // One RK4 step k → k+1 with the switches of §8 located inside it (the CPU
 // twin's `step`). `u0` holds the controls at t_k; returns those at t_(k+1).
 fn step(k: u32, u0: Controls) -> Controls {
@@ -706,7 +718,7 @@ fn step(k: u32, u0: Controls) -> Controls {
     // The first pass, to the run's kink in this step or the step end.
     let kink_here = next_kink == kf;
     let stop = select(real(1.0), next_kink_frac, kink_here);
-    let sub = rk4(kf, 0.0, stop, y, s.carry, r, u0);
+    let sub = rk4(kf, 0.0, stop, y, s.carry, r, u0, flat(kf));
     sample(k, sub.sg);
     let g1 = guards(r, sub.y, sub.u1.normal);
     let cr = crossed(r, g1);

@@ -1,12 +1,14 @@
 //! The host side of the WGSL kernel: the device, the pipelines (one per grid,
 //! built once, the grid passed as `override` constants), and a batch's trip
-//! through it: upload, dispatches chunked over time, readback of the
-//! accumulators. A batch is split into parts where one storage buffer or one
+//! through it: upload (packed in parallel), dispatches chunked over time
+//! (capped only on software adapters), readback of the accumulators
+//! (unpacked in parallel). A batch is split into parts where one storage buffer or one
 //! dispatch could not hold it, and into waves where the device memory would not.
 
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use super::layout::{self, RunState, Span};
@@ -36,13 +38,21 @@ const WORKGROUP: u32 = 64;
 const DISPATCH_TARGET: Duration = Duration::from_millis(150);
 /// Steps of the first dispatch, before its timing is known.
 const FIRST_STEPS: u32 = 32;
-/// The most steps of one dispatch. Mesa's llvmpipe (lavapipe) ends any
-/// invocation's loops after 65,535 iterations in all, inner loops counted
-/// (found here: 4,096 steps per dispatch run, 8,192 do not: 8 to 16 loop
-/// iterations per step); 2,048 leaves a factor 2. Elsewhere it only sets the
-/// number of submissions (30 for 60 s at 1 ms): each dispatch still holds
-/// every run of the batch.
-const MAX_STEPS: u32 = 2048;
+/// The most steps of one dispatch on a software adapter. Mesa's llvmpipe
+/// (lavapipe) ends any invocation's loops after 65,535 iterations in all,
+/// inner loops counted (found here: 4,096 steps per dispatch run, 8,192 do
+/// not: 8 to 16 loop iterations per step); 2,048 leaves a factor 2. A
+/// hardware adapter has no such limit: there only [`DISPATCH_TARGET`] sizes
+/// a dispatch.
+const SOFTWARE_MAX_STEPS: u32 = 2048;
+
+/// The most steps one dispatch may take on an adapter of this type.
+fn max_steps(device: wgpu::DeviceType) -> u32 {
+    match device {
+        wgpu::DeviceType::Cpu => SOFTWARE_MAX_STEPS,
+        _ => u32::MAX,
+    }
+}
 /// The most device memory one wave of parts may take.
 const WAVE_BYTES: u64 = 2 << 30;
 
@@ -235,23 +245,30 @@ impl Kernel {
         out
     }
 
+    /// Packs every run's constants and initial state (in parallel: the
+    /// constants solve each run's trim) and uploads them.
     fn upload(&self, models: &[Model]) -> Part {
-        let mut consts = Vec::new();
-        let mut states = Vec::new();
-        for m in models {
-            let c = RunConsts::new(m).to_array();
-            let s = layout::initial_state(m).to_array();
-            match self.precision {
-                Precision::F32 => {
-                    layout::push::<f32>(&mut consts, &c);
-                    layout::push::<f32>(&mut states, &s);
+        let images: Vec<(Vec<u8>, Vec<u8>)> = models
+            .par_iter()
+            .map(|m| {
+                let c = RunConsts::new(m).to_array();
+                let s = layout::initial_state(m).to_array();
+                let (mut consts, mut state) = (Vec::new(), Vec::new());
+                match self.precision {
+                    Precision::F32 => {
+                        layout::push::<f32>(&mut consts, &c);
+                        layout::push::<f32>(&mut state, &s);
+                    }
+                    Precision::F64 => {
+                        layout::push::<f64>(&mut consts, &c);
+                        layout::push::<f64>(&mut state, &s);
+                    }
                 }
-                Precision::F64 => {
-                    layout::push::<f64>(&mut consts, &c);
-                    layout::push::<f64>(&mut states, &s);
-                }
-            }
-        }
+                (consts, state)
+            })
+            .collect();
+        let consts: Vec<u8> = images.iter().flat_map(|(c, _)| c.iter().copied()).collect();
+        let states: Vec<u8> = images.iter().flat_map(|(_, s)| s.iter().copied()).collect();
         let consts = self
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -309,6 +326,7 @@ impl Kernel {
         progress: &dyn Fn(f64),
     ) {
         let steps = grid.steps as u32;
+        let cap = max_steps(self.info.device_type);
         let mut k0 = 0u32;
         let mut chunk = FIRST_STEPS.min(steps);
         while k0 < steps {
@@ -335,7 +353,7 @@ impl Kernel {
             self.wait(index);
             let took = start.elapsed().as_secs_f64().max(1e-6);
             let scale = (DISPATCH_TARGET.as_secs_f64() / took).clamp(0.25, 4.0);
-            chunk = ((f64::from(k1 - k0) * scale) as u32).clamp(1, MAX_STEPS);
+            chunk = ((f64::from(k1 - k0) * scale) as u32).clamp(1, cap);
             k0 = k1;
             progress(f64::from(k0) / f64::from(steps));
         }
@@ -380,8 +398,8 @@ impl Kernel {
             let view = b
                 .get_mapped_range(..)
                 .expect("the readback buffer is mapped");
-            out.extend(
-                view.chunks_exact(run_bytes)
+            out.par_extend(
+                view.par_chunks_exact(run_bytes)
                     .map(|bytes| match self.precision {
                         Precision::F32 => layout::outcome::<f32>(bytes, dt, self.precision),
                         Precision::F64 => layout::outcome::<f64>(bytes, dt, self.precision),
@@ -405,5 +423,23 @@ fn element_bytes(p: Precision) -> usize {
     match p {
         Precision::F32 => std::mem::size_of::<f32>(),
         Precision::F64 => std::mem::size_of::<f64>(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_software_adapters_cap_the_steps_of_a_dispatch() {
+        assert_eq!(max_steps(wgpu::DeviceType::Cpu), SOFTWARE_MAX_STEPS);
+        for hardware in [
+            wgpu::DeviceType::DiscreteGpu,
+            wgpu::DeviceType::IntegratedGpu,
+            wgpu::DeviceType::VirtualGpu,
+            wgpu::DeviceType::Other,
+        ] {
+            assert_eq!(max_steps(hardware), u32::MAX);
+        }
     }
 }

@@ -68,11 +68,12 @@ const _: () = {
     assert!(RunState::<u32>::LEN == 168);
     assert!(offset_of!(RunState<f32>, mode) == 4 * 22);
     assert!(offset_of!(RunState<f32>, overspeed) == 4 * 167);
-    assert!(RunConsts::<u32>::LEN == 118);
+    assert!(RunConsts::<u32>::LEN == 122);
     assert!(offset_of!(RunConsts<f32>, a1) == 4 * 20);
     assert!(offset_of!(RunConsts<f32>, inv_exp_den) == 4 * 69);
-    assert!(offset_of!(RunConsts<f32>, kink_step) == 4 * 70);
-    assert!(size_of::<RunConsts<f64>>() == 8 * 118);
+    assert!(offset_of!(RunConsts<f32>, busy) == 4 * 70);
+    assert!(offset_of!(RunConsts<f32>, kink_step) == 4 * 74);
+    assert!(size_of::<RunConsts<f64>>() == 8 * 122);
 };
 
 /// The initial state of a run (MODEL.md §5): at rest in the low gear, m = −1,

@@ -3,7 +3,7 @@
 //! them from a storage buffer (`struct Consts` in `shaders/drivetrain.wgsl`,
 //! member for member). One definition serves both, so the two cannot drift.
 
-use crate::model::{Model, schedule};
+use crate::model::{Model, Params, schedule};
 
 /// Declares a `#[repr(C)]` struct whose members are all `T` or `[T; n]`, with
 /// `FIELDS` (names and offsets in elements) for the WGSL layout test.
@@ -135,6 +135,9 @@ flat_struct! {
         pub kappa: T,
         /// 1/(1 − e^(−κ)), 0 where κ = 0 (then the linear ramp is used).
         pub inv_exp_den: T,
+        /// Where the schedules move, per shift (up, down), as the whole steps
+        /// [from, to] of [`busy`]: outside both, every control is constant.
+        pub busy: Arr<T, 4>,
         /// The schedule kinks inside steps (MODEL.md §8: ramp starts and ends,
         /// A_p·p = F_ret), in time order, each at t = (n + φ)·dt as n and φ ∈
         /// (0, 1); the rest [`NO_KINK`]. Kinks on the grid need no split.
@@ -167,6 +170,41 @@ fn kinks(m: &Model) -> [(f64, f64); KINKS] {
         *slot = kink;
     }
     out
+}
+
+/// The steps where the schedules of §6 move, up shift then down shift:
+/// [from, to] = [⌊t_first/dt⌋ − 1, ⌈t_last/dt⌉ + 1] over the shift's ramps
+/// (first start, last end). A step k with k + 1 < from or k > to lies a whole
+/// step clear of every ramp of that shift, so each of its ramps clamps to
+/// exactly 0 or 1 at every point of the step; where that holds for both
+/// shifts the controls inside the step equal those at its start, bit for
+/// bit, and the lockstep step does not evaluate them again.
+fn busy(p: &Params) -> [f64; 4] {
+    let up = [
+        (p.up_fue1_start, p.up_fue_duration),
+        (p.up_fue2_start, p.up_fue_duration),
+        (p.up_hyd_start, p.up_hyd_duration),
+        (p.up_pit1_start, p.up_pit_duration),
+        (p.up_pit2_start, p.up_pit_duration),
+    ];
+    let down = [
+        p.down_fue1_start,
+        p.down_fue2_start,
+        p.down_hyd_start,
+        p.down_pit1_start,
+        p.down_pit2_start,
+    ]
+    .map(|t0| (t0, p.down_duration));
+    let hull = |ramps: &[(f64, f64)]| {
+        let first = ramps.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+        let last = ramps
+            .iter()
+            .map(|r| r.0 + r.1)
+            .fold(f64::NEG_INFINITY, f64::max);
+        ((first / p.dt).floor() - 1.0, (last / p.dt).ceil() + 1.0)
+    };
+    let (up, down) = (hull(&up), hull(&down));
+    [up.0, up.1, down.0, down.1]
 }
 
 impl RunConsts<f64> {
@@ -245,6 +283,7 @@ impl RunConsts<f64> {
             } else {
                 1.0 / (-(-p.up_hyd_steepness).exp_m1())
             },
+            busy: Arr(busy(p)),
             kink_step: Arr(kinks.map(|k| k.0)),
             kink_frac: Arr(kinks.map(|k| k.1)),
         }

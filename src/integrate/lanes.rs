@@ -257,6 +257,12 @@ impl<const W: usize> Mask<W> {
         self.0.iter().any(|&b| b)
     }
 
+    /// Whether every lane is set: a group-wide branch.
+    #[inline(always)]
+    pub fn all(self) -> bool {
+        self.0.iter().all(|&b| b)
+    }
+
     /// Lane by lane `f(self, o)`.
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(bool, bool) -> bool) -> Self {

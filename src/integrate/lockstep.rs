@@ -649,6 +649,8 @@ impl<E: Element, const W: usize> Group<E, W> {
 
     /// One RK4 (sub)step of step k from fraction φ to `stop` (h = (stop − φ)·dt)
     /// in the held regimes `r`, with the slip energy as a quadrature component.
+    /// `flat`: the controls are constant over the step ([`Group::flat`]), so
+    /// u0 serves every stage.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn rk4(
@@ -661,6 +663,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         carry: &[P<E, W>; ix::N],
         r: &Regime<E, W>,
         u0: &Controls<E, W>,
+        flat: bool,
     ) -> Sub<E, W> {
         let zero = P::from_f64(0.0);
         let two = P::from_f64(2.0);
@@ -679,8 +682,14 @@ impl<E: Element, const W: usize> Group<E, W> {
         };
 
         let (f1, signals) = self.rhs(u0, y, r);
-        let u_half = self.controls_at(kf, phi + P::from_f64(0.5) * span);
-        let u1 = self.controls_at(kf, stop);
+        let (u_half, u1) = if flat {
+            (*u0, *u0)
+        } else {
+            (
+                self.controls_at(kf, phi + P::from_f64(0.5) * span),
+                self.controls_at(kf, stop),
+            )
+        };
         let (f2, s2) = self.rhs(&u_half, &axpy(y, &f1, half), r);
         let (f3, s3) = self.rhs(&u_half, &axpy(y, &f2, half), r);
         let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
@@ -747,6 +756,15 @@ impl<E: Element, const W: usize> Group<E, W> {
         std::array::from_fn(|i| Self::ended(g1[i], strict[i]))
     }
 
+    /// Whether step k lies outside both shifts' busy spans in every lane
+    /// (`consts::busy`): its controls are those at its start, bit for bit.
+    #[inline(always)]
+    fn flat(&self, kf: P<E, W>) -> bool {
+        let b = &self.c.busy;
+        let next = kf + P::from_f64(1.0);
+        ((next.lt(b[0]) | kf.gt(b[1])) & (next.lt(b[2]) | kf.gt(b[3]))).all()
+    }
+
     /// One RK4 step k → k+1 with the switches of §8 located inside it: the
     /// step is taken in passes (see [`PASSES`]), each ending at the earliest of
     /// a located switch, the lane's next schedule kink and the step end, with
@@ -767,7 +785,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         // The first pass, to the lane's kink in this step or the step end.
         let kink_here = self.s.next_kink.eq(kf);
         let stop = P::select(kink_here, self.s.next_kink_frac, one);
-        let sub = self.rk4(kf, zero, stop, dt, &y, &self.s.carry, &r, u0);
+        let sub = self.rk4(kf, zero, stop, dt, &y, &self.s.carry, &r, u0, self.flat(kf));
         self.sample(grid, k, &sub.signals);
         let g1 = self.guards(&r, &sub.y, sub.u1.normal);
         let crossed = Self::crossed(&r, &g1);
@@ -832,7 +850,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             let stop = P::select(kink_here, self.s.next_kink_frac, one);
             let sub = match trial.take() {
                 Some(sub) => sub,
-                None => self.rk4(kf, phi, stop, dt, &y, &self.s.carry, &r, &u),
+                None => self.rk4(kf, phi, stop, dt, &y, &self.s.carry, &r, &u, false),
             };
             let strict = Self::strict(&r);
             let g0 = self.guards(&r, &y, u.normal);
@@ -878,7 +896,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                 fired = std::array::from_fn(|i| located & theta[i].eq(earliest));
                 if located.any() {
                     let at_event = phi + earliest * (stop - phi);
-                    let redo = self.rk4(kf, phi, at_event, dt, &y, &self.s.carry, &r, &u);
+                    let redo = self.rk4(kf, phi, at_event, dt, &y, &self.s.carry, &r, &u, false);
                     end = select_sub(located, &redo, &sub);
                     at = P::select(located, at_event, stop);
                 }
@@ -1236,6 +1254,57 @@ mod tests {
     use super::*;
 
     type P1 = Pack<f64, 1>;
+
+    /// In a flat step (outside both shifts' busy spans) the controls at its
+    /// middle and end are those at its start, bit for bit, so skipping their
+    /// evaluation changes no result; and most steps of a shift study are flat.
+    fn flat_steps_hold_their_controls<E: Element>(model: &Model) -> usize {
+        let g = Group::<E, 1>::new(|_| model);
+        let grid = Grid::of(std::slice::from_ref(model)).unwrap();
+        let bits = |u: &Controls<E, 1>| {
+            [u.fuel1, u.fuel2, u.pressure, u.normal, u.theta1, u.theta2].map(|p| p.0[0].to_f64())
+        };
+        let mut flat = 0;
+        for k in 0..grid.steps {
+            let kf = P::<E, 1>::from_f64(k as f64);
+            if !g.flat(kf) {
+                continue;
+            }
+            flat += 1;
+            let u0 = bits(&g.controls(k));
+            for phi in [0.5, 1.0] {
+                let u = bits(&g.controls_at(kf, P::from_f64(phi)));
+                assert_eq!(
+                    u.map(f64::to_bits),
+                    u0.map(f64::to_bits),
+                    "step {k} at {phi}"
+                );
+            }
+        }
+        flat
+    }
+
+    #[test]
+    fn flat_steps_change_no_control() {
+        let base = crate::model::Params::default();
+        // Ramps off the grid, and an exponential pressure ramp.
+        let moved = crate::model::Params {
+            up_fue2_start: 15.0004,
+            up_hyd_start: 12.3337,
+            up_hyd_steepness: 3.0,
+            down_pit1_start: base.down_pit1_start + 0.00051,
+            ..base.clone()
+        };
+        for model in [Model::default(), Model::new(moved).unwrap()] {
+            let steps = model.params.steps();
+            for flat in [
+                flat_steps_hold_their_controls::<f32>(&model),
+                flat_steps_hold_their_controls::<f64>(&model),
+            ] {
+                assert!(flat > steps / 2, "{flat} of {steps} steps flat");
+            }
+        }
+    }
 
     /// A flywheel braked by Coulomb and viscous friction, ω' = −a − b·ω, whose
     /// speed reaches 0 at t* = ln((ω0 + a/b)/(a/b))/b, integrated by RK4 and
