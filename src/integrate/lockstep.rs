@@ -146,12 +146,13 @@ const _: () = assert!(
     "the seq! loops below count to 11"
 );
 
-/// Lanes per group in f32: 8, one AVX register of floats. With the located
-/// events' passes in the step, LLVM scalarises much of the 16-lane f32 step
-/// (`perf`: about 1,700 vmulss against 825 vmulps; 196 runs/s against 554
-/// before the passes), while 8 lanes run at 497 runs/s on the same machine;
-/// issue 16 (throughput) is where 16 lanes come back.
-pub const LANES_F32: usize = 8;
+/// Lanes per group in f32: 16, one AVX-512 register of floats. With the
+/// located events' passes in the step and the controls evaluated in every
+/// step, LLVM scalarised much of the 16-lane step (196 runs/s against 497 for
+/// 8 lanes); since flat steps skip the controls it no longer does: 886 runs/s
+/// against 665 for 8 lanes (`bench --backend cpu --runs 4096`, dt = 1 ms, the
+/// 2-core AVX-512 development machine), bit for bit the same results.
+pub const LANES_F32: usize = 16;
 /// Lanes per group in f64: one AVX-512 register of 8 doubles.
 pub const LANES_F64: usize = 8;
 
