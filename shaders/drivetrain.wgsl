@@ -428,6 +428,11 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
     let one = real(bitcast<f32>(span.one));
     var out: Sub;
     for (var i = 0u; i < N; i++) {
+        if !COMPENSATED {
+            out.y[i] = y[i] + sixth * (e1.d[i] + 2.0 * (e2.d[i] + e3.d[i]) + e4.d[i]);
+            out.carry[i] = 0.0;
+            continue;
+        }
         let inc = sixth * (e1.d[i] + 2.0 * (e2.d[i] + e3.d[i]) + e4.d[i]) + carry_in[i];
         out.y[i] = y[i] + inc;
         out.carry[i] = inc - (out.y[i] - y[i] * one);

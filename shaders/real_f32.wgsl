@@ -3,6 +3,11 @@
 
 alias real = f32;
 
+// Whether the RK4 update is summed with compensation: the CPU twin's
+// `Element::COMPENSATED` (the f64 drift without it, 6.7e-12 over a run, is far
+// below any error that matters).
+const COMPENSATED: bool = true;
+
 // Machine epsilon: the CPU twin's `Element::EPSILON`.
 const EPSILON: real = 1.1920928955078125e-7;
 

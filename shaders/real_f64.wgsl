@@ -4,6 +4,11 @@
 
 alias real = f64;
 
+// Whether the RK4 update is summed with compensation: the CPU twin's
+// `Element::COMPENSATED` (the f64 drift without it, 6.7e-12 over a run, is far
+// below any error that matters).
+const COMPENSATED: bool = false;
+
 // Machine epsilon: the CPU twin's `Element::EPSILON`.
 const EPSILON: real = 2.220446049250313e-16;
 

@@ -2,7 +2,9 @@
 //! may lie from the f64 lockstep run of the same algorithm, per response.
 //!
 //! Derivation. With unit roundoff u = 2⁻²⁴ ≈ 6e-8, three effects remain once the
-//! state update is summed with compensation (lockstep.rs):
+//! state update is summed with compensation (lockstep.rs; the f64 run it is
+//! measured against sums without it and drifts by at most 6.7e-12 of |y|
+//! over a run, nothing next to these: `Element::COMPENSATED`):
 //! 1. Evaluating a signal rounds the largest terms that cancel in it: T_in =
 //!    k_in φ_in + c_in(Ωe − ω_S) carries c_in·Ωe ≈ 12,600 N·m of terms for an
 //!    800 N·m result. Each signal s has such a condition scale C_s (below); a

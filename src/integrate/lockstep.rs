@@ -694,14 +694,21 @@ impl<E: Element, const W: usize> Group<E, W> {
         let (f2, s2) = self.rhs(&u_half, &axpy(y, &f1, half), r);
         let (f3, s3) = self.rhs(&u_half, &axpy(y, &f2, half), r);
         let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
-        // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation.
+        // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation where
+        // the precision needs it (Element::COMPENSATED; the carry stays 0 in f64).
         let mut yn = *y;
         let mut cn = *carry;
-        seq!(i in 0..11 {
-            let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + cn[i];
-            yn[i] = y[i] + inc;
-            cn[i] = inc - (yn[i] - y[i]);
-        });
+        if !E::COMPENSATED {
+            seq!(i in 0..11 {
+                yn[i] = y[i] + sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]);
+            });
+        } else {
+            seq!(i in 0..11 {
+                let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + cn[i];
+                yn[i] = y[i] + inc;
+                cn[i] = inc - (yn[i] - y[i]);
+            });
+        }
         let energy = sixth * (slip(&signals) + two * (slip(&s2) + slip(&s3)) + slip(&s4));
         Sub {
             y: yn,

@@ -78,6 +78,7 @@ fn constant(module: &naga::Module, name: &str) -> f64 {
         .find(|(_, c)| c.name.as_deref() == Some(name))
         .unwrap_or_else(|| panic!("the kernel has no const {name}"));
     match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::Bool(b)) => f64::from(u8::from(b)),
         naga::Expression::Literal(naga::Literal::U32(v)) => f64::from(v),
         naga::Expression::Literal(naga::Literal::F32(v)) => f64::from(v),
         naga::Expression::Literal(naga::Literal::F64(v)) => v,
@@ -152,6 +153,15 @@ fn kernel_constants_match_the_host() {
         ] {
             assert_eq!(constant(&module, name), v, "{name} in {precision:?}");
         }
+        let compensated = match precision {
+            Precision::F32 => <f32 as shiftsweep::integrate::lanes::Element>::COMPENSATED,
+            Precision::F64 => <f64 as shiftsweep::integrate::lanes::Element>::COMPENSATED,
+        };
+        assert_eq!(
+            constant(&module, "COMPENSATED"),
+            f64::from(u8::from(compensated)),
+            "COMPENSATED in {precision:?}"
+        );
     }
 }
 
