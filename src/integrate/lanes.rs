@@ -37,7 +37,7 @@ pub trait Element:
     /// compensates) but 6.7e-12 in f64: four orders below the smallest
     /// median RK4 error against the reference at 1 ms (4.7e-11, the clutch
     /// energy's) and eight below the reference tolerance (1e-3), so f64 does
-    /// not (and runs 57 % faster for it: 416 against 653–670 runs/s here).
+    /// not (and runs 45–60 % faster for it: 606–670 against 416 runs/s here).
     const COMPENSATED: bool;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
