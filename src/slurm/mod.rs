@@ -86,10 +86,6 @@ impl Job {
         self.dir().join(format!("part-{k}.csv"))
     }
 
-    pub fn spec(&self) -> PathBuf {
-        self.dir().join("spec.toml")
-    }
-
     /// The job prepared for `out`, if its folder has one.
     pub fn load(out: &Path) -> Result<Option<Job>, SlurmError> {
         let path = Job::dir_of(out).join("job.json");
