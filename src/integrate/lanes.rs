@@ -33,11 +33,12 @@ pub trait Element:
     /// Whether the RK4 update y + h/6·Σ is summed with compensation (Kahan).
     /// Each step rounds y once, by at most u = EPSILON/2 of |y|; over the
     /// N = t_end/dt = 60,000 steps of a run at 1 ms that drifts by at most
-    /// N·u = 3.6e-3 of |y| in f32 (the size of the f32 budget itself, so f32
-    /// compensates) but 6.7e-12 in f64: four orders below the smallest
-    /// median RK4 error against the reference at 1 ms (4.7e-11, the clutch
-    /// energy's) and eight below the reference tolerance (1e-3), so f64 does
-    /// not (and runs 45–60 % faster for it: 606–670 against 416 runs/s here).
+    /// N·u = 3.6e-3 of |y| in f32 (36 times the budget's 1e-4 for rounding
+    /// over a run, so f32 compensates) but 6.7e-12 in f64: 7 times below the
+    /// smallest median RK4 error against the reference at 1 ms (4.7e-11, the
+    /// clutch energy's) and eight orders below the reference tolerance
+    /// (1e-3), so f64 does not (measured: its responses move by at most
+    /// 2.1e-12, and it runs 45–60 % faster: 606–670 against 416 runs/s here).
     const COMPENSATED: bool;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
