@@ -229,17 +229,15 @@ pub enum Progress {
 /// What `out` holds: a finished file, a partial one (complete lines only, as
 /// `resume` would keep them), or nothing.
 pub fn progress(out: &Path) -> Progress {
-    let rows_in = |path: &Path| -> Option<usize> {
-        let text = std::fs::read_to_string(path).ok()?;
-        let keep = text.rfind('\n').map_or(0, |i| i + 1);
-        Some(text[..keep].lines().count().saturating_sub(1))
-    };
     let meta: Option<serde_json::Value> = std::fs::read(sidecar(out, ".meta.json"))
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok());
-    if let (Some(meta), Some(rows)) = (meta, rows_in(out)) {
+    // A finished file's row count is its meta file's (the file is not read).
+    if let Some(meta) = meta.filter(|_| out.is_file())
+        && let Some(rows) = meta["rows"].as_u64()
+    {
         return Progress::Complete {
-            rows,
+            rows: rows as usize,
             runs: meta["runs"].as_u64().unwrap_or(0) as usize,
             hash: meta["spec"]["hash"].as_str().unwrap_or("").to_string(),
             shard: meta["shard"].as_str().and_then(|s| s.parse().ok()),
@@ -248,6 +246,12 @@ pub fn progress(out: &Path) -> Progress {
     let journal: Option<Journal> = std::fs::read(sidecar(out, ".partial.json"))
         .ok()
         .and_then(|b| serde_json::from_slice(&b).ok());
+    // Complete lines only, as `resume` keeps them.
+    let rows_in = |path: &Path| -> Option<usize> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let keep = text.rfind('\n').map_or(0, |i| i + 1);
+        Some(text[..keep].lines().count().saturating_sub(1))
+    };
     match (journal, rows_in(&sidecar(out, ".partial"))) {
         (Some(j), Some(done)) => Progress::Partial {
             done,
