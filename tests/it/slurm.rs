@@ -11,6 +11,7 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use crate::common::stderr;
+use shiftsweep::results::sidecar;
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_shiftsweep"));
@@ -158,18 +159,6 @@ fn wait_for(id: &str, limit: Duration, what: &str, ok: impl Fn(&[String]) -> boo
         if ok(&lines) {
             return lines;
         }
-        // A requeued task waits out Slurm's begin-time hold; start it now.
-        for l in &lines {
-            if field(l, "JobState") == "PENDING" && field(l, "Reason") == "BeginTime" {
-                let _ = Command::new("scontrol")
-                    .args([
-                        "update",
-                        &format!("jobid={}", field(l, "JobId")),
-                        "StartTime=now",
-                    ])
-                    .output();
-            }
-        }
         assert!(
             start.elapsed() < limit,
             "job {id}: {what} within {limit:?}: {lines:#?}"
@@ -178,7 +167,9 @@ fn wait_for(id: &str, limit: Duration, what: &str, ok: impl Fn(&[String]) -> boo
     }
 }
 
-fn completed(id: &str) {
+/// Waits for the job to complete; if it fails, panics with its states and
+/// the job folder's logs.
+fn completed(id: &str, job: &Path) {
     wait_for(id, Duration::from_secs(600), "completed", |lines| {
         let done = !lines.is_empty() && lines.iter().all(|l| field(l, "JobState") == "COMPLETED");
         let failed = lines.iter().any(|l| {
@@ -187,9 +178,31 @@ fn completed(id: &str) {
                 "FAILED" | "CANCELLED" | "TIMEOUT" | "NODE_FAIL" | "OUT_OF_MEMORY"
             )
         });
-        assert!(!failed, "job {id} did not complete: {lines:#?}");
+        assert!(
+            !failed,
+            "job {id} did not complete: {lines:#?}\n{}",
+            logs(job)
+        );
         done
     });
+}
+
+/// Every log in the job folder, each under its name.
+fn logs(job: &Path) -> String {
+    let mut names: Vec<PathBuf> = std::fs::read_dir(job.join("logs"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    names.sort();
+    names
+        .iter()
+        .map(|p| {
+            format!(
+                "--- {}\n{}",
+                p.display(),
+                std::fs::read_to_string(p).unwrap_or_default()
+            )
+        })
+        .collect()
 }
 
 #[test]
@@ -383,8 +396,8 @@ fn job_arrays_merge_into_the_unsharded_file() {
     let lhs_out = dir.path().join("lhs.csv");
     let (_, bbd_merge) = submit(&bbd, 3, &bbd_out, &[]);
     let (_, lhs_merge) = submit(&lhs, 4, &lhs_out, &[]);
-    completed(&bbd_merge);
-    completed(&lhs_merge);
+    completed(&bbd_merge, &sidecar(&bbd_out, ".slurm"));
+    completed(&lhs_merge, &sidecar(&lhs_out, ".slurm"));
     assert_eq!(
         std::fs::read(&bbd_out).unwrap(),
         unsharded(&bbd, &dir.path().join("bbd-whole.csv"))
@@ -446,8 +459,8 @@ fn a_task_killed_mid_run_is_requeued_and_resumes() {
         .unwrap();
     assert!(kill.success(), "no sweep process of task 1 to kill");
     let kept = rows();
-    completed(&array);
-    completed(&merge);
+    completed(&array, &job);
+    completed(&merge, &job);
     assert_eq!(
         std::fs::read(&out).unwrap(),
         unsharded(&spec, &dir.path().join("whole.csv"))
