@@ -8,6 +8,14 @@
 // the same constants (`Consts` is `RunConsts` there), the same operation order,
 // the same exp. Written in `real`, defined by the precision prelude
 // (real_f32.wgsl or real_f64.wgsl) the host puts in front.
+//
+// A template: the host (src/gpu/specialise.rs) fills each `//@generated`
+// line for one batch, so that an invocation holds only what its batch needs.
+// A constant is read as c, a dot and its name: the host rewrites that to the
+// name in `batch` (one copy for the batch) or, for a member that varies
+// across the batch, in `pr` (this invocation's copy; the kink lists are read
+// where used, from `per_run[run]`). `RunState` keeps only the accumulators of the
+// responses the batch records, and `sample_windows` takes those samples.
 
 // The grid every run of a batch shares (pipeline-overridable constants).
 override STEPS: u32;
@@ -106,31 +114,14 @@ struct Consts {
     kink_frac: array<real, KINKS>,
 }
 
-// One run's state and accumulators: `RunState` of src/gpu/layout.rs. Window w's
-// entry for signal i is at w·11 + i; events at w·4 + (lock, unlock, engage,
-// release), located at (events + event_frac)·dt. Unset events are −1, unset
-// end values NOT_SAMPLED (no NaN: the kernel never relies on NaN semantics,
-// which Vulkan leaves loose). `kink` indexes the run's next schedule kink.
-struct RunState {
-    y: array<real, 11>,
-    carry: array<real, 11>,
-    mode: real,
-    owc: real,
-    kink: real,
-    first: array<real, 22>,
-    last: array<real, 22>,
-    max: array<real, 22>,
-    min: array<real, 22>,
-    rate: array<real, 22>,
-    prev: array<real, 11>,
-    events: array<real, 8>,
-    event_frac: array<real, 8>,
-    clutch_energy: array<real, 2>,
-    mode_at_up_end: real,
-    delta_at_down_end: real,
-    non_finite: real,
-    overspeed: real,
-}
+// One run's state and accumulators: `StateLayout` of src/gpu/layout.rs.
+// Band slot j (first, last, max, min) and rate slot j (rate, prev) hold the
+// window and signal the generated `sample_windows` names; events are at w·4 +
+// (lock, unlock, engage, release), located at (events + event_frac)·dt. Unset
+// events are −1, unset end values NOT_SAMPLED (no NaN: the kernel never relies
+// on NaN semantics, which Vulkan leaves loose). `kink` indexes the run's next
+// schedule kink.
+//@generated RunState
 
 const NOT_SAMPLED: real = 2.0;
 // The one-way clutch's regimes: the CPU twin's OWC_FREE, OWC_LOADED, OWC_SEPARATING.
@@ -148,11 +139,15 @@ struct Span {
     one: u32,
 }
 
-@group(0) @binding(0) var<storage, read> consts: array<Consts>;
+// The batch's constants (one copy: a storage buffer, since a uniform's arrays
+// need a 16-byte stride), and each run's varying members (`PerRun`, generated).
+@group(0) @binding(0) var<storage, read> batch: Consts;
 @group(0) @binding(1) var<storage, read_write> states: array<RunState>;
 @group(0) @binding(2) var<uniform> span: Span;
+@group(0) @binding(3) var<storage, read> per_run: array<PerRun>;
 
-var<private> c: Consts;
+//@generated PerRun
+
 var<private> s: RunState;
 // This invocation's run, and its next schedule kink (step index, fraction).
 var<private> run: u32;
@@ -340,44 +335,23 @@ fn window(w: u32) -> vec2<u32> {
     return select(vec2<u32>(UP_K0, UP_K1), vec2<u32>(DOWN_K0, DOWN_K1), w == 1u);
 }
 
-// Takes sample k of every signal into the window accumulators, and the status
-// checks that look at samples.
+// Takes sample k of the kept signals into the window accumulators, and the
+// status checks that look at samples.
 fn sample(k: u32, sg: array<real, 11>) {
     let omega_e = sg[SIG_ENGINE_SPEED];
     if omega_e > c.overspeed || omega_e < 0.0 {
         s.overspeed = 1.0;
     }
-    for (var w = 0u; w < 2u; w++) {
-        let kw = window(w);
-        if k < kw.x || k > kw.y {
-            continue;
-        }
-        let o = w * N;
-        if k == kw.x {
-            for (var i = 0u; i < N; i++) {
-                s.first[o + i] = sg[i];
-                s.max[o + i] = sg[i];
-                s.min[o + i] = sg[i];
-            }
-        } else {
-            for (var i = 0u; i < N; i++) {
-                s.max[o + i] = max(s.max[o + i], sg[i]);
-                s.min[o + i] = min(s.min[o + i], sg[i]);
-                s.rate[o + i] = max(s.rate[o + i], abs(sg[i] - s.prev[i]) * INV_DT);
-            }
-        }
-        for (var i = 0u; i < N; i++) {
-            s.last[o + i] = sg[i];
-        }
-    }
+    sample_windows(k, sg);
     if k == UP_K1 {
         s.mode_at_up_end = s.mode;
     }
     if k == DOWN_K1 {
         s.delta_at_down_end = s.y[DELTA];
     }
-    s.prev = sg;
 }
+
+//@generated sample_windows
 
 fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
     var out: array<real, 11>;
@@ -629,8 +603,8 @@ fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
 fn next_kinks() {
     let i = min(u32(s.kink) + 1u, KINKS - 1u);
     s.kink = real(i);
-    next_kink = consts[run].kink_step[i];
-    next_kink_frac = consts[run].kink_frac[i];
+    next_kink = c.kink_step[i];
+    next_kink_frac = c.kink_frac[i];
 }
 
 // The passes of a step in which this run switches or reaches a kink (the CPU
@@ -745,7 +719,7 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     run = r;
-    c = consts[r];
+    load_per_run(r);
     s = states[r];
     next_kink = c.kink_step[u32(s.kink)];
     next_kink_frac = c.kink_frac[u32(s.kink)];

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::integrate::lockstep::{LANES_F32, LANES_F64};
 use crate::integrate::{Precision, lockstep, reference};
-use crate::metrics::Outcome;
+use crate::metrics::{Outcome, Record};
 use crate::model::Model;
 
 /// Steps advanced between progress reports.
@@ -23,8 +23,19 @@ pub trait Backend: Sync {
     /// A batch size that keeps the device busy for about a second.
     fn chunk_runs(&self) -> usize;
     /// Integrates every model (sharing sim.dt, sim.t_end and the windows),
-    /// calling `progress(fraction)` as the time span advances.
-    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome>;
+    /// calling `progress(fraction)` as the time span advances; computes the
+    /// responses `record` keeps (the others are None).
+    fn run_recording(
+        &self,
+        models: &[Model],
+        record: &Record,
+        progress: &dyn Fn(f64),
+    ) -> Vec<Outcome>;
+
+    /// [`Backend::run_recording`] with every response.
+    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
+        self.run_recording(models, &Record::all(), progress)
+    }
 }
 
 /// The lockstep integrator on the CPU, rayon over lane groups.
@@ -34,9 +45,11 @@ pub struct CpuLockstep {
 
 fn run_lockstep<E: crate::integrate::lanes::Element, const W: usize>(
     models: &[Model],
+    record: &Record,
     progress: &dyn Fn(f64),
 ) -> Vec<Outcome> {
-    let mut batch = lockstep::Lockstep::<E, W>::new(models).expect("a plan's runs share the grid");
+    let mut batch = lockstep::Lockstep::<E, W>::recording(models, *record)
+        .expect("a plan's runs share the grid");
     loop {
         let (done, total) = batch.progress();
         progress(done as f64 / total as f64);
@@ -70,10 +83,15 @@ impl Backend for CpuLockstep {
         16 * 16 * rayon::current_num_threads()
     }
 
-    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
+    fn run_recording(
+        &self,
+        models: &[Model],
+        record: &Record,
+        progress: &dyn Fn(f64),
+    ) -> Vec<Outcome> {
         match self.precision {
-            Precision::F32 => run_lockstep::<f32, LANES_F32>(models, progress),
-            Precision::F64 => run_lockstep::<f64, LANES_F64>(models, progress),
+            Precision::F32 => run_lockstep::<f32, LANES_F32>(models, record, progress),
+            Precision::F64 => run_lockstep::<f64, LANES_F64>(models, record, progress),
         }
     }
 }
@@ -100,10 +118,17 @@ impl Backend for Reference {
         8 * rayon::current_num_threads()
     }
 
-    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
+    /// The reference integrator computes every response; `record` changes
+    /// nothing but which are returned.
+    fn run_recording(
+        &self,
+        models: &[Model],
+        record: &Record,
+        progress: &dyn Fn(f64),
+    ) -> Vec<Outcome> {
         let out = models
             .par_iter()
-            .map(|m| reference::run(m, self.tolerance).outcome)
+            .map(|m| reference::run(m, self.tolerance).outcome.keeping(record))
             .collect();
         progress(1.0);
         out

@@ -6,6 +6,7 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 
 use crate::backend::Backend;
+use crate::metrics::Record;
 use crate::model::Model;
 use crate::sweep::SweepPlan;
 
@@ -40,12 +41,18 @@ pub struct Timing {
     pub steps_per_s: f64,
 }
 
-/// Times `backend` on `models`, after a warm-up batch of a few runs (pipeline
-/// compilation, thread start-up) that is not counted.
-pub fn time(backend: &dyn Backend, models: &[Model], progress: &dyn Fn(f64)) -> Timing {
-    backend.run(&models[..models.len().min(64)], &|_| {});
+/// Times `backend` on `models` recording `record` (as a sweep does), after a
+/// warm-up batch of a few runs (pipeline compilation, thread start-up) that
+/// is not counted.
+pub fn time(
+    backend: &dyn Backend,
+    models: &[Model],
+    record: &Record,
+    progress: &dyn Fn(f64),
+) -> Timing {
+    backend.run_recording(&models[..models.len().min(64)], record, &|_| {});
     let start = Instant::now();
-    let out = backend.run(models, progress);
+    let out = backend.run_recording(models, record, progress);
     let wall_s = start.elapsed().as_secs_f64();
     assert_eq!(out.len(), models.len());
     let steps = models[0].params.steps();

@@ -149,6 +149,81 @@ pub fn response_names() -> Vec<String> {
     catalogue().into_iter().map(Response::name).collect()
 }
 
+/// What a lockstep batch keeps of each window's signals: the band (first,
+/// last, max, min: overshoot and peak-to-peak) and the peak rate, per window
+/// and signal. The backends sample only what is kept, so a sweep that
+/// records 8 responses does not pay for the other 64; a kept response's value
+/// is bit for bit what recording everything gives. Event metrics, the clutch
+/// energy and the status are always kept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Record {
+    pub band: [[bool; sig::N]; 2],
+    pub rate: [[bool; sig::N]; 2],
+}
+
+impl Record {
+    /// Every response of the catalogue.
+    pub fn all() -> Record {
+        Record::of(&(0..catalogue().len()).collect::<Vec<_>>())
+    }
+
+    /// What the responses with these catalogue indices need.
+    pub fn of(responses: &[usize]) -> Record {
+        let all = catalogue();
+        let mut r = Record {
+            band: [[false; sig::N]; 2],
+            rate: [[false; sig::N]; 2],
+        };
+        for &i in responses {
+            if let Response::Signal {
+                window,
+                signal,
+                metric,
+            } = all[i]
+            {
+                match metric {
+                    Metric::PeakRate => r.rate[window][signal] = true,
+                    Metric::Overshoot | Metric::PeakToPeak => r.band[window][signal] = true,
+                }
+            }
+        }
+        r
+    }
+
+    /// Whether the batch computes response `r`.
+    pub fn keeps(&self, r: Response) -> bool {
+        match r {
+            Response::Signal {
+                window,
+                signal,
+                metric: Metric::PeakRate,
+            } => self.rate[window][signal],
+            Response::Signal { window, signal, .. } => self.band[window][signal],
+            Response::Event { .. } => true,
+        }
+    }
+
+    /// The (window, signal) pairs whose band is kept, window-major.
+    pub fn bands(&self) -> Vec<(usize, usize)> {
+        pairs(&self.band)
+    }
+
+    /// The (window, signal) pairs whose peak rate is kept, window-major.
+    pub fn rates(&self) -> Vec<(usize, usize)> {
+        pairs(&self.rate)
+    }
+}
+
+fn pairs(kept: &[[bool; sig::N]; 2]) -> Vec<(usize, usize)> {
+    (0..2)
+        .flat_map(|w| {
+            (0..sig::N)
+                .filter(move |&i| kept[w][i])
+                .map(move |i| (w, i))
+        })
+        .collect()
+}
+
 /// The unit of each signal of §9, in [`SIGNAL_NAMES`] order.
 pub const SIGNAL_UNITS: [&str; sig::N] = [
     "rad/s", "N·m", "rad/s", "rad/s", "N·m", "N·m", "N·m", "N", "rad/s", "Pa", "N·m",
@@ -263,7 +338,8 @@ pub struct Lockstepped {
 impl Lockstepped {
     /// The run's outcome: events at (k + φ)·dt to times, the end samples to
     /// the lock and engagement flags of §10.
-    pub fn outcome(&self, dt: f64, precision: Precision) -> Outcome {
+    /// Responses `record` does not keep are None.
+    pub fn outcome(&self, dt: f64, precision: Precision, record: &Record) -> Outcome {
         let windows: [WindowSummary; 2] = std::array::from_fn(|w| WindowSummary {
             signals: self.signals[w],
             events: std::array::from_fn(|e| {
@@ -280,7 +356,7 @@ impl Lockstepped {
             engaged_at_down_end: sampled(self.delta_at_down_end)
                 .then_some(self.delta_at_down_end < 0.0),
         };
-        Outcome::new(&windows, &flags, precision)
+        Outcome::new(&windows, &flags, precision).keeping(record)
     }
 }
 
@@ -417,6 +493,16 @@ impl Outcome {
         }
     }
 
+    /// The outcome with the responses `record` does not keep set to None.
+    pub fn keeping(mut self, record: &Record) -> Outcome {
+        for (value, r) in self.responses.iter_mut().zip(catalogue()) {
+            if !record.keeps(r) {
+                *value = None;
+            }
+        }
+        self
+    }
+
     /// The value of a named response.
     pub fn get(&self, name: &str) -> Option<f64> {
         response_index(name).ok().and_then(|i| self.responses[i])
@@ -506,6 +592,36 @@ mod tests {
                 .to_string()
                 .contains("up.lock_time")
         );
+    }
+
+    #[test]
+    fn a_record_keeps_what_its_responses_need() {
+        let names = [
+            "up.engine_speed.overshoot",
+            "down.thrust.peak_rate",
+            "down.lock_time",
+        ];
+        let ids: Vec<usize> = names.iter().map(|n| response_index(n).unwrap()).collect();
+        let r = Record::of(&ids);
+        assert_eq!(r.bands(), [(0, sig::ENGINE_SPEED)]);
+        assert_eq!(r.rates(), [(1, sig::THRUST)]);
+        let kept: Vec<String> = catalogue()
+            .into_iter()
+            .filter(|&c| r.keeps(c) && matches!(c, Response::Signal { .. }))
+            .map(Response::name)
+            .collect();
+        // The band serves both band metrics; events are always kept.
+        assert_eq!(
+            kept,
+            [
+                "up.engine_speed.overshoot",
+                "up.engine_speed.peak_to_peak",
+                "down.thrust.peak_rate"
+            ]
+        );
+        assert!(r.keeps(catalogue()[response_index("up.unlock_time").unwrap()]));
+        let all = Record::all();
+        assert!(catalogue().into_iter().all(|c| all.keeps(c)));
     }
 
     #[test]

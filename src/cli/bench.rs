@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::ValueEnum;
 
 use shiftsweep::backend::Backend;
+use shiftsweep::metrics::Record;
 use shiftsweep::report;
 use shiftsweep::sweep::SweepPlan;
 use shiftsweep::{bench, sweep, workprecision};
@@ -106,7 +107,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let mut timings = Vec::new();
     for b in &backends {
         eprintln!("bench: {}", runs_line(&plan.name, runs, b.as_ref()));
-        let t = bench::time(b.as_ref(), &models, &|_| {});
+        let record = Record::of(&plan.responses);
+        let t = bench::time(b.as_ref(), &models, &record, &|_| {});
         eprintln!(
             "bench: {}: {:.3} s, {:.0} runs/s, {:.3e} steps/s",
             t.backend, t.wall_s, t.runs_per_s, t.steps_per_s

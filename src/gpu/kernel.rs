@@ -1,8 +1,8 @@
-//! The host side of the WGSL kernel: the device, the pipelines (one per grid,
-//! built once, the grid passed as `override` constants), and a batch's trip
-//! through it: upload (packed in parallel), dispatches chunked over time
-//! (capped only on software adapters), readback of the accumulators
-//! (unpacked in parallel). A batch is split into parts where one storage buffer or one
+//! The host side of the WGSL kernel: the device, the pipelines (one per grid
+//! and [`Variant`], built once: the grid passed as `override` constants, the
+//! variant generated into the source), and a batch's trip through it: upload
+//! (packed in parallel), dispatches chunked over time (capped only on
+//! software adapters), readback of the accumulators (unpacked in parallel). A batch is split into parts where one storage buffer or one
 //! dispatch could not hold it, and into waves where the device memory would not.
 
 use std::sync::Mutex;
@@ -11,24 +11,13 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
-use super::layout::{self, RunState, Span};
+use super::layout::{self, Span, StateLayout, Varying};
+use super::specialise::{Variant, source};
 use crate::integrate::Precision;
 use crate::integrate::consts::RunConsts;
 use crate::integrate::lockstep::Grid;
-use crate::metrics::Outcome;
+use crate::metrics::{Outcome, Record};
 use crate::model::Model;
-
-/// The kernel source: the precision prelude, then the kernel.
-pub fn source(precision: Precision) -> String {
-    let prelude = match precision {
-        Precision::F32 => include_str!("../../shaders/real_f32.wgsl"),
-        Precision::F64 => include_str!("../../shaders/real_f64.wgsl"),
-    };
-    format!(
-        "{prelude}\n{}",
-        include_str!("../../shaders/drivetrain.wgsl")
-    )
-}
 
 /// Invocations per workgroup (`@workgroup_size` in the shader).
 const WORKGROUP: u32 = 64;
@@ -70,11 +59,13 @@ pub struct Kernel {
     queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
     precision: Precision,
-    max_part_runs: usize,
-    module: wgpu::ShaderModule,
+    /// The most bytes one storage binding may hold.
+    max_binding: u64,
+    /// The most workgroups of one dispatch.
+    max_groups: u32,
     layout: wgpu::PipelineLayout,
     bind_layout: wgpu::BindGroupLayout,
-    pipelines: Mutex<Vec<(GridKey, wgpu::ComputePipeline)>>,
+    pipelines: Mutex<Vec<(GridKey, Variant, wgpu::ComputePipeline)>>,
 }
 
 /// What a pipeline is specialised on.
@@ -115,10 +106,6 @@ impl Kernel {
             adapter: info.name.clone(),
             source,
         })?;
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("drivetrain.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(source(precision).into()),
-        });
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -143,6 +130,7 @@ impl Kernel {
                         min_binding_size: None,
                     },
                 ),
+                entry(3, storage(true)),
             ],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -150,19 +138,15 @@ impl Kernel {
             bind_group_layouts: &[Some(&bind_layout)],
             immediate_size: 0,
         });
-        let state_bytes = (RunState::<u32>::LEN * element_bytes(precision)) as u64;
-        let binding = limits
-            .max_storage_buffer_binding_size
-            .min(limits.max_buffer_size);
-        let max_part_runs = ((binding / state_bytes) as usize)
-            .min(limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize);
         Ok(Kernel {
             device,
             queue,
             info,
             precision,
-            max_part_runs,
-            module,
+            max_binding: limits
+                .max_storage_buffer_binding_size
+                .min(limits.max_buffer_size),
+            max_groups: limits.max_compute_workgroups_per_dimension,
             layout,
             bind_layout,
             pipelines: Mutex::new(Vec::new()),
@@ -177,18 +161,33 @@ impl Kernel {
         self.precision
     }
 
-    /// The most runs one part (one storage buffer, one dispatch) holds.
+    /// The most runs one part (one storage buffer, one dispatch) holds, for
+    /// any batch: with the largest state and per-run constants.
     pub fn max_part_runs(&self) -> usize {
-        self.max_part_runs
+        self.part_limit(&Variant::general())
     }
 
-    /// The pipeline for `grid`, built on first use.
-    fn pipeline(&self, grid: &Grid) -> wgpu::ComputePipeline {
+    /// The most runs one part of a batch of `variant` holds.
+    fn part_limit(&self, variant: &Variant) -> usize {
+        let bytes = element_bytes(self.precision) as u64;
+        let per_run =
+            (variant.state().elements() as u64 * bytes).max(RunConsts::<u32>::LEN as u64 * bytes);
+        ((self.max_binding / per_run) as usize).min(self.max_groups as usize * WORKGROUP as usize)
+    }
+
+    /// The pipeline for `grid` and `variant`, built on first use.
+    fn pipeline(&self, grid: &Grid, variant: &Variant) -> wgpu::ComputePipeline {
         let key = GridKey::from(grid);
         let mut cache = self.pipelines.lock().expect("pipeline cache");
-        if let Some((_, p)) = cache.iter().find(|(k, _)| *k == key) {
+        if let Some((_, _, p)) = cache.iter().find(|(k, v, _)| *k == key && v == variant) {
             return p.clone();
         }
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("drivetrain.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(source(self.precision, variant).into()),
+            });
         let [(up0, up1), (down0, down1)] = grid.windows;
         let dt = grid.dt;
         let constants = [
@@ -205,7 +204,7 @@ impl Kernel {
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some("advance"),
                 layout: Some(&self.layout),
-                module: &self.module,
+                module: &module,
                 entry_point: Some("advance"),
                 compilation_options: wgpu::PipelineCompilationOptions {
                     constants: &constants,
@@ -213,58 +212,103 @@ impl Kernel {
                 },
                 cache: None,
             });
-        cache.push((key, p.clone()));
+        cache.push((key, variant.clone(), p.clone()));
         p
     }
 
-    /// Runs every model (sharing one grid) to t_end, splitting the batch into
-    /// parts of at most `part_runs` runs; `progress(fraction)` after every dispatch.
-    pub fn run(&self, models: &[Model], part_runs: usize, progress: &dyn Fn(f64)) -> Vec<Outcome> {
-        let grid = Grid::of(models).expect("a plan's runs share the grid");
-        let pipeline = self.pipeline(&grid);
-        let part_runs = part_runs.clamp(1, self.max_part_runs);
-        let bytes_per_run = ((RunState::<u32>::LEN + RunConsts::<u32>::LEN)
-            * 2
-            * element_bytes(self.precision)) as u64;
+    /// Runs every model (sharing one grid) to t_end with the kernel
+    /// specialised to `record` and to the constants that vary across the
+    /// batch, splitting the batch into parts of at most `part_runs` runs;
+    /// `progress(fraction)` after every dispatch.
+    pub fn run(
+        &self,
+        models: &[Model],
+        record: &Record,
+        part_runs: usize,
+        progress: &dyn Fn(f64),
+    ) -> Vec<Outcome> {
+        let grid = Grid::of(models)
+            .expect("a plan's runs share the grid")
+            .recording(*record);
+        // Every run's constants (in parallel: each solves its run's trim).
+        let consts: Vec<Vec<f64>> = models
+            .par_iter()
+            .map(|m| RunConsts::new(m).to_array())
+            .collect();
+        let variant = Variant {
+            record: *record,
+            varying: Varying::of(&consts),
+        };
+        let pipeline = self.pipeline(&grid, &variant);
+        let state = variant.state();
+        let batch = self.batch_buffer(&consts[0]);
+        let part_runs = part_runs.clamp(1, self.part_limit(&variant));
+        let bytes_per_run =
+            ((state.elements() + consts[0].len()) * 2 * element_bytes(self.precision)) as u64;
         let wave_runs = ((WAVE_BYTES / bytes_per_run) as usize / part_runs).max(1) * part_runs;
         let total = models.len() as f64;
         let mut out = Vec::with_capacity(models.len());
         for (w, wave) in models.chunks(wave_runs).enumerate() {
             let done = (w * wave_runs) as f64;
             let share = wave.len() as f64 / total;
+            let first = w * wave_runs;
             let parts: Vec<Part> = wave
                 .chunks(part_runs)
-                .map(|chunk| self.upload(chunk))
+                .enumerate()
+                .map(|(p, chunk)| {
+                    let at = first + p * part_runs;
+                    let part = &consts[at..at + chunk.len()];
+                    self.upload(chunk, part, &variant, &batch)
+                })
                 .collect();
             self.advance(&parts, &pipeline, &grid, &|f| {
                 progress((done + f * wave.len() as f64) / total)
             });
-            out.extend(self.read_back(&parts, grid.dt));
+            out.extend(self.read_back(&parts, &grid, &state));
             progress((done / total) + share);
         }
         out
     }
 
-    /// Packs every run's constants and initial state (in parallel: the
-    /// constants solve each run's trim) and uploads them.
-    fn upload(&self, models: &[Model]) -> Part {
+    /// The batch's shared constants, one copy (those of its first run: a
+    /// member that differs anywhere is read per run instead).
+    fn batch_buffer(&self, consts: &[f64]) -> wgpu::Buffer {
+        let mut image = Vec::new();
+        self.push(&mut image, consts);
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("batch"),
+                contents: &image,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+    }
+
+    /// Appends elements, rounded once to the kernel's precision, to an image.
+    fn push(&self, image: &mut Vec<u8>, elements: &[f64]) {
+        match self.precision {
+            Precision::F32 => layout::push::<f32>(image, elements),
+            Precision::F64 => layout::push::<f64>(image, elements),
+        }
+    }
+
+    /// Packs every run's varying constants and initial state (in parallel)
+    /// and uploads them.
+    fn upload(
+        &self,
+        models: &[Model],
+        consts: &[Vec<f64>],
+        variant: &Variant,
+        batch: &wgpu::Buffer,
+    ) -> Part {
+        let state = variant.state();
         let images: Vec<(Vec<u8>, Vec<u8>)> = models
             .par_iter()
-            .map(|m| {
-                let c = RunConsts::new(m).to_array();
-                let s = layout::initial_state(m).to_array();
-                let (mut consts, mut state) = (Vec::new(), Vec::new());
-                match self.precision {
-                    Precision::F32 => {
-                        layout::push::<f32>(&mut consts, &c);
-                        layout::push::<f32>(&mut state, &s);
-                    }
-                    Precision::F64 => {
-                        layout::push::<f64>(&mut consts, &c);
-                        layout::push::<f64>(&mut state, &s);
-                    }
-                }
-                (consts, state)
+            .zip(consts)
+            .map(|(m, c)| {
+                let (mut per_run, mut initial) = (Vec::new(), Vec::new());
+                self.push(&mut per_run, &variant.varying.pick(c));
+                self.push(&mut initial, &state.initial(m));
+                (per_run, initial)
             })
             .collect();
         let consts: Vec<u8> = images.iter().flat_map(|(c, _)| c.iter().copied()).collect();
@@ -272,7 +316,7 @@ impl Kernel {
         let consts = self
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("consts"),
+                label: Some("per_run"),
                 contents: &consts,
                 usage: wgpu::BufferUsages::STORAGE,
             });
@@ -295,7 +339,7 @@ impl Kernel {
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: consts.as_entire_binding(),
+                    resource: batch.as_entire_binding(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -304,6 +348,10 @@ impl Kernel {
                 wgpu::BindGroupEntry {
                     binding: 2,
                     resource: span.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: consts.as_entire_binding(),
                 },
             ],
         });
@@ -369,8 +417,8 @@ impl Kernel {
     }
 
     /// Copies every part's states to the host and reduces them to outcomes.
-    fn read_back(&self, parts: &[Part], dt: f64) -> Vec<Outcome> {
-        let run_bytes = RunState::<u32>::LEN * element_bytes(self.precision);
+    fn read_back(&self, parts: &[Part], grid: &Grid, state: &StateLayout) -> Vec<Outcome> {
+        let run_bytes = state.elements() * element_bytes(self.precision);
         let mut encoder = self.device.create_command_encoder(&Default::default());
         let staging: Vec<wgpu::Buffer> = parts
             .iter()
@@ -398,13 +446,13 @@ impl Kernel {
             let view = b
                 .get_mapped_range(..)
                 .expect("the readback buffer is mapped");
-            out.par_extend(
-                view.par_chunks_exact(run_bytes)
-                    .map(|bytes| match self.precision {
-                        Precision::F32 => layout::outcome::<f32>(bytes, dt, self.precision),
-                        Precision::F64 => layout::outcome::<f64>(bytes, dt, self.precision),
-                    }),
-            );
+            out.par_extend(view.par_chunks_exact(run_bytes).map(|bytes| {
+                let v = match self.precision {
+                    Precision::F32 => layout::read::<f32>(bytes),
+                    Precision::F64 => layout::read::<f64>(bytes),
+                };
+                state.outcome(&v, grid, self.precision)
+            }));
         }
         out
     }

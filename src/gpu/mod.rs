@@ -1,18 +1,21 @@
 //! The GPU backend: `shaders/drivetrain.wgsl` on a wgpu adapter, the CPU
 //! lockstep integrator's twin. [`adapter`] picks the device, [`layout`] holds
-//! the buffers shared with the shader, [`kernel`] drives the dispatches.
+//! the buffers shared with the shader, [`specialise`] writes the kernel for
+//! a batch, [`kernel`] drives the dispatches.
 
 pub mod adapter;
 pub mod kernel;
 pub mod layout;
+pub mod specialise;
 
 use crate::backend::Backend;
 use crate::integrate::Precision;
-use crate::metrics::Outcome;
+use crate::metrics::{Outcome, Record};
 use crate::model::Model;
 
 pub use adapter::{ADAPTER_ENV, AdapterError, Request};
-pub use kernel::{Kernel, source};
+pub use kernel::Kernel;
+pub use specialise::{Variant, source};
 
 /// Why the GPU backend could not start.
 #[derive(Debug, thiserror::Error)]
@@ -77,7 +80,12 @@ impl Backend for GpuLockstep {
         if self.is_software() { 4096 } else { 1 << 18 }
     }
 
-    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
-        self.kernel.run(models, self.part_runs, progress)
+    fn run_recording(
+        &self,
+        models: &[Model],
+        record: &Record,
+        progress: &dyn Fn(f64),
+    ) -> Vec<Outcome> {
+        self.kernel.run(models, record, self.part_runs, progress)
     }
 }

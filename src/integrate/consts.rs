@@ -1,7 +1,9 @@
 //! The per-run constants of the lockstep algorithm, computed once per run in
 //! f64 on the host: the CPU twin holds them in lane packs, the WGSL kernel reads
-//! them from a storage buffer (`struct Consts` in `shaders/drivetrain.wgsl`,
-//! member for member). One definition serves both, so the two cannot drift.
+//! them from one copy for the batch (`struct Consts` in
+//! `shaders/drivetrain.wgsl`, member for member) and each run's copy of the
+//! members that vary (`gpu::layout::Varying`). One definition serves both, so
+//! the two cannot drift.
 
 use crate::model::{Model, Params, schedule};
 
@@ -47,7 +49,6 @@ macro_rules! flat_struct {
         }
     };
 }
-pub(crate) use flat_struct;
 
 /// n elements of T: an array member of a [`flat_struct!`].
 #[repr(transparent)]

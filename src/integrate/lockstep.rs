@@ -26,7 +26,7 @@ use seq_macro::seq;
 use super::consts::{KINKS, RunConsts};
 use super::lanes::{Element, Mask, Pack};
 use crate::metrics::{
-    Lockstepped, NOT_SAMPLED, Outcome, Precision, SignalSummary, UNSET, windows_of,
+    Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET, windows_of,
 };
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
@@ -101,6 +101,9 @@ pub struct Grid {
     pub steps: usize,
     /// The sample ranges k0..=k1 of the up and down windows.
     pub windows: [(usize, usize); 2],
+    /// What the batch keeps of the windows' signals (every response unless
+    /// [`Grid::recording`] says less).
+    pub record: Record,
 }
 
 impl Grid {
@@ -112,6 +115,7 @@ impl Grid {
             dt: p0.dt,
             steps: p0.steps(),
             windows: windows_of(p0),
+            record: Record::all(),
         };
         for (run, m) in models.iter().enumerate() {
             let p = &m.params;
@@ -127,6 +131,11 @@ impl Grid {
             return Err(GridMismatch { run, what });
         }
         Ok(grid)
+    }
+
+    /// The grid keeping only what `record` names of the windows' signals.
+    pub fn recording(self, record: Record) -> Grid {
+        Grid { record, ..self }
     }
 }
 
@@ -166,9 +175,14 @@ pub struct Lockstep<E: Element, const W: usize> {
 }
 
 impl<E: Element, const W: usize> Lockstep<E, W> {
-    /// Sets every run at its initial state (MODEL.md §5).
+    /// Sets every run at its initial state (MODEL.md §5), to keep every response.
     pub fn new(models: &[Model]) -> Result<Self, GridMismatch> {
-        let grid = Grid::of(models)?;
+        Self::recording(models, Record::all())
+    }
+
+    /// Sets every run at its initial state, to keep what `record` names.
+    pub fn recording(models: &[Model], record: Record) -> Result<Self, GridMismatch> {
+        let grid = Grid::of(models)?.recording(record);
         let groups = models
             .chunks(W)
             .map(|chunk| {
@@ -209,7 +223,7 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
             g.final_sample(&grid);
             for lane in 0..W {
                 if out.len() < self.runs {
-                    out.push(g.outcome(lane, grid.dt));
+                    out.push(g.outcome(lane, &grid));
                 }
             }
         }
@@ -223,9 +237,18 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
 /// instances compiled here instead of compiling the integrator again: f32 in
 /// groups of [`LANES_F32`], f64 in groups of [`LANES_F64`].
 pub fn run(models: &[Model], precision: Precision) -> Result<Vec<Outcome>, GridMismatch> {
+    run_recording(models, precision, Record::all())
+}
+
+/// [`run`], keeping only what `record` names (the other responses are None).
+pub fn run_recording(
+    models: &[Model],
+    precision: Precision,
+    record: Record,
+) -> Result<Vec<Outcome>, GridMismatch> {
     Ok(match precision {
-        Precision::F32 => Lockstep::<f32, LANES_F32>::new(models)?.finish(),
-        Precision::F64 => Lockstep::<f64, LANES_F64>::new(models)?.finish(),
+        Precision::F32 => Lockstep::<f32, LANES_F32>::recording(models, record)?.finish(),
+        Precision::F64 => Lockstep::<f64, LANES_F64>::recording(models, record)?.finish(),
     })
 }
 
@@ -254,7 +277,7 @@ fn run_traced<E: Element>(model: &Model, trace: &mut dyn FnMut(usize, &[f64; sig
     }
     let signals = g.final_sample(&grid);
     trace(grid.steps, &signals.map(|s| s.0[0].to_f64()));
-    g.outcome(0, grid.dt)
+    g.outcome(0, &grid)
 }
 
 /// The vector instruction sets the lockstep integrator is compiled for.
@@ -614,8 +637,10 @@ impl<E: Element, const W: usize> Group<E, W> {
         (d, s)
     }
 
-    /// Takes sample k of every signal into the window accumulators, and the
-    /// status checks that look at samples.
+    /// Takes sample k of the kept signals into the window accumulators
+    /// ([`Grid::record`]: an unkept band or rate is skipped by a branch every
+    /// lane of every step takes alike), and the status checks that look at
+    /// samples.
     #[inline(always)]
     fn sample(&mut self, grid: &Grid, k: usize, s: &[P<E, W>; sig::N]) {
         let a = &mut self.acc;
@@ -626,18 +651,32 @@ impl<E: Element, const W: usize> Group<E, W> {
             if k < k0 || k > k1 {
                 continue;
             }
+            let band = &grid.record.band[w];
+            let rate = &grid.record.rate[w];
             if k == k0 {
-                a.first[w] = *s;
-                a.max[w] = *s;
-                a.min[w] = *s;
+                seq!(i in 0..11 {
+                    if band[i] {
+                        a.first[w][i] = s[i];
+                        a.max[w][i] = s[i];
+                        a.min[w][i] = s[i];
+                    }
+                });
             } else {
                 seq!(i in 0..11 {
-                    a.max[w][i] = a.max[w][i].max(s[i]);
-                    a.min[w][i] = a.min[w][i].min(s[i]);
-                    a.rate[w][i] = a.rate[w][i].max((s[i] - a.prev[i]).abs() * inv_dt);
+                    if band[i] {
+                        a.max[w][i] = a.max[w][i].max(s[i]);
+                        a.min[w][i] = a.min[w][i].min(s[i]);
+                    }
+                    if rate[i] {
+                        a.rate[w][i] = a.rate[w][i].max((s[i] - a.prev[i]).abs() * inv_dt);
+                    }
                 });
             }
-            a.last[w] = *s;
+            seq!(i in 0..11 {
+                if band[i] {
+                    a.last[w][i] = s[i];
+                }
+            });
         }
         if k == grid.windows[0].1 {
             a.mode_at_up_end = self.s.mode;
@@ -1073,7 +1112,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     }
 
     /// Lane `lane`'s outcome.
-    fn outcome(&self, lane: usize, dt: f64) -> Outcome {
+    fn outcome(&self, lane: usize, grid: &Grid) -> Outcome {
         let a = &self.acc;
         let v = |p: &P<E, W>| p.0[lane].to_f64();
         Lockstepped {
@@ -1094,7 +1133,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             non_finite: a.non_finite.0[lane],
             overspeed: a.overspeed.0[lane],
         }
-        .outcome(dt, E::PRECISION)
+        .outcome(grid.dt, E::PRECISION, &grid.record)
     }
 }
 

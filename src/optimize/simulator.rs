@@ -5,7 +5,7 @@
 use super::FEASIBILITY;
 use super::pattern::{self, Found, Settings};
 use crate::backend::Backend;
-use crate::metrics::{Outcome, Status};
+use crate::metrics::{Outcome, Record, Status};
 use crate::model::Model;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
@@ -24,7 +24,11 @@ impl Simulator<'_> {
             .map(|x| self.plan.params_at(x).ok().and_then(|p| Model::new(p).ok()))
             .collect();
         let valid: Vec<Model> = models.iter().flatten().cloned().collect();
-        let mut out = self.backend.run(&valid, &|_| {}).into_iter();
+        let record = Record::of(&self.plan.responses);
+        let mut out = self
+            .backend
+            .run_recording(&valid, &record, &|_| {})
+            .into_iter();
         models
             .iter()
             .map(|m| m.as_ref().and_then(|_| out.next()))

@@ -16,6 +16,7 @@ use thiserror::Error;
 use super::SweepPlan;
 use super::shard::{Shard, shard_runs};
 use crate::backend::Backend;
+use crate::metrics::Record;
 use crate::model::{Params, SCALAR_KEYS};
 use crate::results::{AtomicFile, csv as results, sidecar};
 
@@ -142,10 +143,12 @@ pub fn run(
     let prior_s = journal.elapsed_s;
     let chunk = opts.chunk.unwrap_or_else(|| backend.chunk_runs()).max(1);
     let computed = runs.len() - done;
+    // Only the recorded responses are computed.
+    let record = Record::of(&plan.responses);
     for ids in runs[done..].chunks(chunk) {
         let models: Vec<_> = ids.iter().map(|&r| plan.model(r)).collect();
         let base = bar.position();
-        let outcomes = backend.run(&models, &|f| {
+        let outcomes = backend.run_recording(&models, &record, &|f| {
             bar.set_position(base + (f * ids.len() as f64) as u64)
         });
         let mut text = String::new();

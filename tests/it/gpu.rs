@@ -7,16 +7,16 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use shiftsweep::backend::Backend;
-use shiftsweep::gpu::layout::RunState;
-use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request, source};
+use shiftsweep::gpu::layout::{Member, StateLayout, Varying};
+use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request, Variant, source};
 use shiftsweep::integrate::consts::RunConsts;
 use shiftsweep::integrate::{Precision, budget, lockstep};
-use shiftsweep::metrics::{Outcome, Status};
+use shiftsweep::metrics::{Outcome, Record, Status};
 use shiftsweep::model::{Model, Params};
 use shiftsweep::sweep::SweepPlan;
 
-fn parse(precision: Precision) -> naga::Module {
-    let src = source(precision);
+fn parse(precision: Precision, variant: &Variant) -> naga::Module {
+    let src = source(precision, variant);
     let module =
         naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
     naga::valid::Validator::new(
@@ -45,29 +45,109 @@ fn members(module: &naga::Module, name: &str) -> (Vec<(String, usize)>, usize) {
     (list, *span as usize)
 }
 
-/// The shader parses and validates in both precisions, and its `Consts`,
-/// `RunState` and `Span` are laid out member for member as the Rust structs.
+/// The variant a sweep's batch gets: its record, and the constants its runs
+/// do not share.
+fn variant_of(file: &str) -> Variant {
+    let plan = load(file);
+    let consts: Vec<Vec<f64>> = (0..plan.runs())
+        .map(|r| RunConsts::new(&plan.model(r)).to_array())
+        .collect();
+    Variant {
+        record: Record::of(&plan.responses),
+        varying: Varying::of(&consts),
+    }
+}
+
+/// (name, offset in elements) of flat members.
+fn offsets(members: &[Member]) -> Vec<(String, usize)> {
+    let mut o = 0;
+    members
+        .iter()
+        .map(|m| {
+            o += m.len;
+            (m.name.to_string(), o - m.len)
+        })
+        .collect()
+}
+
+/// The shader parses and validates in both precisions and for the general
+/// and the paper sweeps' variants, and its `Consts`, `PerRun`, `RunState`
+/// and `Span` are laid out member for member as the host's layouts.
 #[test]
 fn wgsl_layouts_match() {
+    let variants = [
+        Variant::general(),
+        variant_of("paper-upshift-bbd.toml"),
+        variant_of("paper-downshift-bbd.toml"),
+    ];
     for (precision, bytes) in [(Precision::F32, 4), (Precision::F64, 8)] {
-        let module = parse(precision);
-        for (name, fields, len) in [
-            ("Consts", RunConsts::<f32>::FIELDS, RunConsts::<f32>::LEN),
-            ("RunState", RunState::<f32>::FIELDS, RunState::<f32>::LEN),
-        ] {
-            let (wgsl, size) = members(&module, name);
-            let rust: Vec<(String, usize)> = fields
+        for variant in &variants {
+            let module = parse(precision, variant);
+            let consts: Vec<(String, usize)> = RunConsts::<f32>::FIELDS
                 .iter()
-                .map(|(n, o)| (n.to_string(), o * bytes))
+                .map(|(n, o)| (n.to_string(), *o))
                 .collect();
-            assert_eq!(wgsl, rust, "{name} in {precision:?}");
-            assert_eq!(size, len * bytes, "size of {name} in {precision:?}");
+            let per_run = offsets(&variant.varying.members());
+            let state = StateLayout::of(&variant.record);
+            for (name, host, len) in [
+                ("Consts", consts, RunConsts::<f32>::LEN),
+                ("PerRun", per_run, variant.varying.pick(&[0.0; 122]).len()),
+                ("RunState", offsets(&state.members()), state.elements()),
+            ] {
+                let (wgsl, size) = members(&module, name);
+                let host: Vec<(String, usize)> =
+                    host.into_iter().map(|(n, o)| (n, o * bytes)).collect();
+                if !host.is_empty() {
+                    assert_eq!(wgsl, host, "{name} in {precision:?}");
+                }
+                assert_eq!(size, len * bytes, "size of {name} in {precision:?}");
+            }
+            let (span, size) = members(&module, "Span");
+            let names: Vec<&str> = span.iter().map(|(n, _)| n.as_str()).collect();
+            assert_eq!(names, ["k0", "k1", "runs", "one"]);
+            assert_eq!(size, std::mem::size_of::<shiftsweep::gpu::layout::Span>());
         }
-        let (span, size) = members(&module, "Span");
-        let names: Vec<&str> = span.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(names, ["k0", "k1", "runs", "one"]);
-        assert_eq!(size, std::mem::size_of::<shiftsweep::gpu::layout::Span>());
     }
+}
+
+/// 32-bit values an invocation holds across the step loop: its private
+/// variables and the entry point's locals, by type size.
+fn private_state(module: &naga::Module) -> usize {
+    let size = |ty: naga::Handle<naga::Type>| module.types[ty].inner.size(module.to_ctx()) as usize;
+    let globals: usize = module
+        .global_variables
+        .iter()
+        .filter(|(_, g)| g.space == naga::AddressSpace::Private)
+        .map(|(_, g)| size(g.ty))
+        .sum();
+    let entry = module
+        .entry_points
+        .iter()
+        .find(|e| e.name == "advance")
+        .expect("the entry point");
+    let locals: usize = entry
+        .function
+        .local_variables
+        .iter()
+        .map(|(_, v)| size(v.ty))
+        .sum();
+    (globals + locals) / 4
+}
+
+/// The paper sweeps' f32 kernels hold at most 128 32-bit values per
+/// invocation across the step loop (an H100 thread has 255 registers, and the
+/// step's own temporaries need the rest); the general kernel, everything
+/// recorded and every constant per run, holds what the issue counted.
+#[test]
+fn private_state_fits_the_budget() {
+    for file in ["paper-upshift-bbd.toml", "paper-downshift-bbd.toml"] {
+        let n = private_state(&parse(Precision::F32, &variant_of(file)));
+        eprintln!("{file}: {n} private 32-bit values");
+        assert!(n <= 128, "{file}: {n} private 32-bit values, over 128");
+    }
+    let general = private_state(&parse(Precision::F32, &Variant::general()));
+    eprintln!("general kernel: {general} private 32-bit values");
+    assert!(general > 128);
 }
 
 /// The kernel's value of a named `const` (a literal), from the naga module.
@@ -123,7 +203,7 @@ fn kernel_constants_match_the_host() {
     ];
     assert_eq!(signals.len(), sig::N);
     for precision in [Precision::F32, Precision::F64] {
-        let module = parse(precision);
+        let module = parse(precision, &Variant::general());
         for (name, v) in state.iter().chain(&signals) {
             assert_eq!(
                 constant(&module, name),
@@ -195,25 +275,65 @@ fn gpu(precision: Precision) -> Option<&'static GpuLockstep> {
         .as_ref()
 }
 
-fn plan_models(file: &str) -> Vec<Model> {
-    let plan = SweepPlan::load(
+fn load(file: &str) -> SweepPlan {
+    SweepPlan::load(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("sweeps")
             .join(file),
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn plan_models(file: &str) -> Vec<Model> {
+    let plan = load(file);
     (0..plan.runs()).map(|r| plan.model(r)).collect()
 }
 
 /// `n` points drawn uniformly over a grid sweep's factor ranges.
 fn random_points(file: &str, n: usize, seed: u64) -> Vec<Model> {
-    let plan = SweepPlan::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("sweeps")
-            .join(file),
-    )
-    .unwrap();
-    shiftsweep::bench::points(&plan, n, seed)
+    shiftsweep::bench::points(&load(file), n, seed)
+}
+
+/// A batch that records a sweep's responses gives, for each of them, the
+/// bits of the batch that records everything, on the kernel and on the CPU
+/// twin (f32), and None for the rest.
+#[test]
+fn recording_less_changes_no_recorded_bit() {
+    let plan = load("upshift-grid.toml");
+    let models = shiftsweep::bench::points(&plan, 40, 3);
+    let record = Record::of(&plan.responses);
+    let check = |some: &[Outcome], all: &[Outcome], what: &str| {
+        for (a, b) in some.iter().zip(all) {
+            assert_eq!(a.status, b.status, "{what}");
+            for (i, (x, y)) in a.responses.iter().zip(&b.responses).enumerate() {
+                if plan.responses.contains(&i) {
+                    assert_eq!(
+                        x.map(f64::to_bits),
+                        y.map(f64::to_bits),
+                        "{what}: response {i}"
+                    );
+                } else if record.keeps(shiftsweep::metrics::catalogue()[i]) {
+                    assert_eq!(x, y, "{what}: response {i}");
+                } else {
+                    assert_eq!(*x, None, "{what}: response {i} not recorded");
+                }
+            }
+        }
+    };
+    let cpu = shiftsweep::backend::CpuLockstep {
+        precision: Precision::F32,
+    };
+    check(
+        &cpu.run_recording(&models, &record, &|_| {}),
+        &cpu.run(&models, &|_| {}),
+        "CPU twin",
+    );
+    let Some(g) = gpu(Precision::F32) else { return };
+    check(
+        &g.run_recording(&models, &record, &|_| {}),
+        &g.run(&models, &|_| {}),
+        "kernel",
+    );
 }
 
 /// Every run within the f32 budget of `high`.
