@@ -13,6 +13,7 @@ pub mod optimize;
 pub mod pipeline;
 pub mod report;
 pub mod results;
+pub mod robust;
 pub mod rsm;
 pub mod sensitivity;
 pub mod slurm;
