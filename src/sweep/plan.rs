@@ -14,6 +14,7 @@ use super::spec::FitSpec;
 use super::spec::{Alpha, DesignSpec, FactorSpec, Levels, SweepSpec};
 use crate::metrics::{response_index, response_names};
 use crate::model::{Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
+use crate::robust::draws::{FactorInfo, Robust, RobustError};
 
 /// A bad sweep file: names the file, and the entry in it.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -68,6 +69,8 @@ pub enum PlanError {
         point: String,
         error: ParamError,
     },
+    #[error(transparent)]
+    Robust(#[from] RobustError),
 }
 
 /// A bad `[[factor]]`.
@@ -234,6 +237,8 @@ pub struct SweepPlan {
     pub objectives: Vec<Objective>,
     pub baseline: Option<Vec<f64>>,
     pub fit: FitSettings,
+    /// The draws of a robust sweep (`[[uncertain]]`, `[robust]`).
+    pub robust: Option<Robust>,
     pub spec: SweepSpec,
 }
 
@@ -318,7 +323,20 @@ impl SweepPlan {
             .as_ref()
             .map(|t| baseline(t, &factors))
             .transpose()?;
+        let infos: Vec<FactorInfo> = spec
+            .factor
+            .iter()
+            .map(|f| FactorInfo {
+                name: &f.name,
+                key: &f.key,
+                low: f.low,
+                high: f.high,
+                jitter_sd: f.jitter_sd,
+            })
+            .collect();
+        let robust = Robust::new(&spec.uncertain, spec.robust.as_ref(), &infos, &base)?;
         let plan = SweepPlan {
+            robust,
             name: spec.name.clone(),
             hash,
             base,

@@ -27,6 +27,12 @@ pub struct SweepSpec {
     /// How `optimize` and `run` fit the response surfaces.
     #[serde(default)]
     pub fit: FitSpec,
+    /// Uncertain model parameters, drawn at every design point.
+    #[serde(default)]
+    pub uncertain: Vec<crate::robust::dist::UncertainSpec>,
+    /// How many draws, from which seed, summarised by which statistics.
+    #[serde(default)]
+    pub robust: Option<crate::robust::draws::RobustSpec>,
 }
 
 /// `[[objective]]`: exactly one of `minimize` and `desirability`, and
@@ -113,6 +119,10 @@ pub struct FactorSpec {
     pub key: String,
     pub low: f64,
     pub high: f64,
+    /// In a robust sweep: every draw moves the factor by N(0, sd²) (an
+    /// actuation timing error), clipped to [low, high].
+    #[serde(default)]
+    pub jitter_sd: Option<f64>,
 }
 
 /// `levels = 32` or `levels = [32, 16, 8]`.

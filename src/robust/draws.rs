@@ -1,0 +1,424 @@
+//! A sweep's `[[uncertain]]` parameters, `jitter_sd` factors and `[robust]`
+//! table, validated into the M draws every design point shares (common
+//! random numbers): each draw's uncertain values and factor offsets, from one
+//! scrambled Sobol' point per draw.
+
+use serde::Deserialize;
+use statrs::distribution::{ContinuousCDF, Normal};
+
+use super::dist::{Distribution, UncertainSpec, unit_draws};
+use super::stats::{DEFAULT, Statistic};
+use crate::model::{ParamError, Params, Value};
+
+/// `[robust]` as written.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RobustSpec {
+    /// M: draws per design point.
+    pub samples: usize,
+    #[serde(default)]
+    pub seed: u32,
+    #[serde(default)]
+    pub statistics: Option<Vec<String>>,
+}
+
+/// One uncertain parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Uncertain {
+    pub key: String,
+    pub dist: Distribution,
+}
+
+/// A factor whose value every draw moves by N(0, sd²), clipped to its bounds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Jitter {
+    /// The factor's index.
+    pub factor: usize,
+    pub sd: f64,
+}
+
+/// What a factor is, as far as the draws need: its key, bounds and jitter.
+pub struct FactorInfo<'a> {
+    pub name: &'a str,
+    pub key: &'a str,
+    pub low: f64,
+    pub high: f64,
+    pub jitter_sd: Option<f64>,
+}
+
+/// The validated robust design of a sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robust {
+    pub uncertain: Vec<Uncertain>,
+    pub jitter: Vec<Jitter>,
+    pub samples: usize,
+    pub seed: u32,
+    /// The statistics of the per-point file, by name.
+    pub statistics: Vec<(String, Statistic)>,
+    /// Per draw: the uncertain values (in `uncertain` order), then the jitter
+    /// offsets (in `jitter` order), in actual units.
+    pub draws: Vec<Vec<f64>>,
+}
+
+/// Why a robust design is refused.
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
+pub enum RobustError {
+    #[error("[[uncertain]] or jitter_sd without [robust]: say how many samples (`samples = 256`)")]
+    NoRobust,
+    #[error("[robust] without [[uncertain]] or a factor's jitter_sd: nothing is uncertain")]
+    NothingUncertain,
+    #[error("[robust]: `samples` = 0: at least 1")]
+    NoSamples,
+    #[error("[robust]: statistic `{0}`: expected mean, sd, min, max or pNN (p05, p95)")]
+    Statistic(String),
+    #[error("[[uncertain]] {index}: {message}")]
+    Entry { index: usize, message: String },
+    #[error("[[uncertain]] {index}: `{key}` is {why}")]
+    Key {
+        index: usize,
+        key: String,
+        why: &'static str,
+    },
+    #[error("factor `{factor}`: jitter_sd = {sd} must be finite and > 0")]
+    Jitter { factor: String, sd: f64 },
+    /// A drawn parameter set that breaks MODEL.md §1.
+    #[error("draw {draw} ({values}): {error}")]
+    Draw {
+        draw: usize,
+        values: String,
+        error: ParamError,
+    },
+}
+
+/// Keys no draw may set: every run of a lockstep batch shares the grid.
+const GRID_KEYS: [&str; 2] = ["sim.dt", "sim.t_end"];
+
+impl Robust {
+    /// The robust design of a sweep, or None where it has none. Each draw is
+    /// applied to `base` and validated (MODEL.md §1), so that a draw that
+    /// breaks μ_s ≥ μ_d stops the sweep before it starts, named.
+    pub fn new(
+        uncertain: &[UncertainSpec],
+        robust: Option<&RobustSpec>,
+        factors: &[FactorInfo],
+        base: &Params,
+    ) -> Result<Option<Robust>, RobustError> {
+        let jitter = factors
+            .iter()
+            .enumerate()
+            .filter_map(|(i, f)| f.jitter_sd.map(|sd| (i, f, sd)))
+            .map(|(factor, f, sd)| {
+                if sd.is_finite() && sd > 0.0 {
+                    Ok(Jitter { factor, sd })
+                } else {
+                    Err(RobustError::Jitter {
+                        factor: f.name.to_string(),
+                        sd,
+                    })
+                }
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let Some(spec) = robust else {
+            if uncertain.is_empty() && jitter.is_empty() {
+                return Ok(None);
+            }
+            return Err(RobustError::NoRobust);
+        };
+        if uncertain.is_empty() && jitter.is_empty() {
+            return Err(RobustError::NothingUncertain);
+        }
+        if spec.samples == 0 {
+            return Err(RobustError::NoSamples);
+        }
+        let mut list: Vec<Uncertain> = Vec::new();
+        for (i, u) in uncertain.iter().enumerate() {
+            let index = i + 1;
+            let refuse = |why| RobustError::Key {
+                index,
+                key: u.key.clone(),
+                why,
+            };
+            if GRID_KEYS.contains(&u.key.as_str()) {
+                return Err(refuse("the grid, which every run of a batch shares"));
+            }
+            if factors.iter().any(|f| f.key == u.key) {
+                return Err(refuse(
+                    "a factor's key (give the factor a jitter_sd instead)",
+                ));
+            }
+            if list.iter().any(|l| l.key == u.key) {
+                return Err(refuse("listed twice"));
+            }
+            let dist = u.distribution().map_err(|e| RobustError::Entry {
+                index,
+                message: e.0,
+            })?;
+            // An unknown key, named with the nearest known one.
+            let mut probe = base.clone();
+            probe
+                .set(&u.key, Value::Number(dist.median()))
+                .map_err(|e| RobustError::Entry {
+                    index,
+                    message: e.to_string(),
+                })?;
+            list.push(Uncertain {
+                key: u.key.clone(),
+                dist,
+            });
+        }
+        let names = spec
+            .statistics
+            .clone()
+            .unwrap_or_else(|| DEFAULT.iter().map(|s| s.to_string()).collect());
+        let statistics = names
+            .into_iter()
+            .map(|n| {
+                Statistic::parse(&n)
+                    .map(|s| (n.clone(), s))
+                    .ok_or(RobustError::Statistic(n))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let standard = Normal::new(0.0, 1.0).expect("the standard normal");
+        let d = list.len() + jitter.len();
+        let draws: Vec<Vec<f64>> = unit_draws(d, spec.samples, spec.seed)
+            .into_iter()
+            .map(|u| {
+                let values = list.iter().zip(&u).map(|(l, &p)| l.dist.quantile(p));
+                let offsets = jitter
+                    .iter()
+                    .zip(&u[list.len()..])
+                    .map(|(j, &p)| j.sd * standard.inverse_cdf(p));
+                values.chain(offsets).collect()
+            })
+            .collect();
+        let out = Robust {
+            uncertain: list,
+            jitter,
+            samples: spec.samples,
+            seed: spec.seed,
+            statistics,
+            draws,
+        };
+        for draw in 0..out.samples {
+            let mut p = base.clone();
+            out.apply(draw, &mut p)
+                .and_then(|()| p.validate().map(|_| ()))
+                .map_err(|error| RobustError::Draw {
+                    draw,
+                    values: out.describe(draw),
+                    error,
+                })?;
+        }
+        Ok(Some(out))
+    }
+
+    /// Sets draw `draw`'s uncertain values in `p`.
+    pub fn apply(&self, draw: usize, p: &mut Params) -> Result<(), ParamError> {
+        for (u, &x) in self.uncertain.iter().zip(&self.draws[draw]) {
+            p.set(&u.key, Value::Number(x))?;
+        }
+        Ok(())
+    }
+
+    /// A design point moved by draw `draw`'s jitter, each factor clipped to
+    /// [low, high].
+    pub fn jittered(&self, draw: usize, point: &[f64], factors: &[FactorInfo]) -> Vec<f64> {
+        let mut x = point.to_vec();
+        let offsets = &self.draws[draw][self.uncertain.len()..];
+        for (j, &o) in self.jitter.iter().zip(offsets) {
+            let f = &factors[j.factor];
+            x[j.factor] = (x[j.factor] + o).clamp(f.low, f.high);
+        }
+        x
+    }
+
+    /// Every uncertain key at its median: the nominal model.
+    pub fn nominal(&self, p: &mut Params) -> Result<(), ParamError> {
+        for u in &self.uncertain {
+            p.set(&u.key, Value::Number(u.dist.median()))?;
+        }
+        Ok(())
+    }
+
+    /// `key = value, …` of one draw (for messages).
+    pub fn describe(&self, draw: usize) -> String {
+        self.uncertain
+            .iter()
+            .zip(&self.draws[draw])
+            .map(|(u, x)| format!("{} = {x}", u.key))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(key: &str, text: &str) -> UncertainSpec {
+        toml::from_str(&format!("key = \"{key}\"\n{text}")).unwrap()
+    }
+
+    fn spec(samples: usize) -> RobustSpec {
+        RobustSpec {
+            samples,
+            seed: 7,
+            statistics: None,
+        }
+    }
+
+    fn factor(key: &str, jitter_sd: Option<f64>) -> FactorInfo<'_> {
+        FactorInfo {
+            name: "tha",
+            key,
+            low: 15.0,
+            high: 18.0,
+            jitter_sd,
+        }
+    }
+
+    #[test]
+    fn the_same_draws_for_the_same_seed_and_every_point() {
+        let mu = entry(
+            "clutch.mu_dynamic",
+            "dist = \"uniform\"\nlow = 0.07\nhigh = 0.09",
+        );
+        let f = [factor("schedule.up.fue2.start", Some(0.02))];
+        let base = Params::default();
+        let r = Robust::new(&[mu.clone()], Some(&spec(64)), &f, &base)
+            .unwrap()
+            .unwrap();
+        assert_eq!(r.draws.len(), 64);
+        assert!(r.draws.iter().all(|d| (0.07..=0.09).contains(&d[0])));
+        let again = Robust::new(&[mu], Some(&spec(64)), &f, &base)
+            .unwrap()
+            .unwrap();
+        assert_eq!(r, again);
+        // Jitter moves a point and clips at the bounds.
+        let near_top = r.jittered(0, &[17.999], &f);
+        assert!((15.0..=18.0).contains(&near_top[0]));
+        let names: Vec<&str> = r.statistics.iter().map(|s| s.0.as_str()).collect();
+        assert_eq!(names, DEFAULT);
+    }
+
+    #[test]
+    fn refusals_name_the_entry() {
+        let base = Params::default();
+        let f = [factor("schedule.up.fue2.start", None)];
+        let mu = entry(
+            "clutch.mu_dynamic",
+            "dist = \"uniform\"\nlow = 0.07\nhigh = 0.09",
+        );
+        assert_eq!(
+            Robust::new(&[mu.clone()], None, &f, &base),
+            Err(RobustError::NoRobust)
+        );
+        assert_eq!(Robust::new(&[], None, &f, &base), Ok(None));
+        assert_eq!(
+            Robust::new(&[], Some(&spec(8)), &f, &base),
+            Err(RobustError::NothingUncertain)
+        );
+        let as_factor = entry(
+            "schedule.up.fue2.start",
+            "dist = \"uniform\"\nlow = 15\nhigh = 16",
+        );
+        let e = Robust::new(&[as_factor], Some(&spec(8)), &f, &base).unwrap_err();
+        assert!(e.to_string().contains("a factor's key"), "{e}");
+        let dt = entry("sim.dt", "dist = \"uniform\"\nlow = 1e-3\nhigh = 2e-3");
+        let e = Robust::new(&[dt], Some(&spec(8)), &f, &base).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("[[uncertain]] 1: `sim.dt` is the grid"),
+            "{e}"
+        );
+        let typo = entry(
+            "clutch.mu_dynamc",
+            "dist = \"uniform\"\nlow = 0.07\nhigh = 0.09",
+        );
+        let e = Robust::new(&[typo], Some(&spec(8)), &f, &base).unwrap_err();
+        assert!(e.to_string().contains("clutch.mu_dynamic"), "{e}");
+        let bad = RobustSpec {
+            statistics: Some(vec!["p5".into()]),
+            ..spec(8)
+        };
+        assert_eq!(
+            Robust::new(&[mu], Some(&bad), &f, &base),
+            Err(RobustError::Statistic("p5".into()))
+        );
+    }
+
+    /// μ_d drawn above the default μ_s breaks μ_s ≥ μ_d (MODEL.md §1): the
+    /// first such draw is named, with its values.
+    #[test]
+    fn a_draw_that_breaks_the_model_is_named() {
+        let base = Params::default();
+        let mu_s = base.get("clutch.mu_static").unwrap();
+        let mu = entry(
+            "clutch.mu_dynamic",
+            &format!(
+                "dist = \"uniform\"\nlow = {}\nhigh = {}",
+                mu_s * 0.5,
+                mu_s * 1.5
+            ),
+        );
+        let e = Robust::new(&[mu], Some(&spec(16)), &[], &base).unwrap_err();
+        let RobustError::Draw { values, .. } = &e else {
+            panic!("{e}")
+        };
+        assert!(values.starts_with("clutch.mu_dynamic = "), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod plan_tests {
+    use crate::sweep::SweepPlan;
+
+    const SWEEP: &str = r#"
+name = "robust-test"
+responses = ["up.engine_speed.overshoot"]
+[[factor]]
+name = "tha"
+key = "schedule.up.fue2.start"
+low = 15.0
+high = 18.0
+jitter_sd = 0.02
+[design]
+kind = "lhs"
+samples = 4
+seed = 1
+[[uncertain]]
+key = "clutch.pressure_max"
+dist = "normal"
+mean = 1.2e6
+sd = 4.0e4
+low = 1.05e6
+high = 1.35e6
+[robust]
+samples = 32
+seed = 7
+"#;
+
+    #[test]
+    fn a_sweep_file_carries_its_robust_design() {
+        let plan = SweepPlan::parse(SWEEP, "robust.toml").unwrap();
+        let r = plan.robust.as_ref().unwrap();
+        assert_eq!((r.samples, r.draws.len(), r.draws[0].len()), (32, 32, 2));
+        let e = SweepPlan::parse(
+            &SWEEP.replace("dist = \"normal\"", "dist = \"gauss\""),
+            "robust.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("robust.toml") && e.contains("[[uncertain]] 1"),
+            "{e}"
+        );
+        let e = SweepPlan::parse(
+            &SWEEP.replace("sd = 4.0e4\n", "sd = 4.0e4\nsigma = 1\n"),
+            "robust.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("`sigma` is not a parameter of normal"), "{e}");
+    }
+}
