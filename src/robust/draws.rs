@@ -285,7 +285,7 @@ mod tests {
         );
         let f = [factor("schedule.up.fue2.start", Some(0.02))];
         let base = Params::default();
-        let r = Robust::new(&[mu.clone()], Some(&spec(64)), &f, &base)
+        let r = Robust::new(std::slice::from_ref(&mu), Some(&spec(64)), &f, &base)
             .unwrap()
             .unwrap();
         assert_eq!(r.draws.len(), 64);
@@ -310,7 +310,7 @@ mod tests {
             "dist = \"uniform\"\nlow = 0.07\nhigh = 0.09",
         );
         assert_eq!(
-            Robust::new(&[mu.clone()], None, &f, &base),
+            Robust::new(std::slice::from_ref(&mu), None, &f, &base),
             Err(RobustError::NoRobust)
         );
         assert_eq!(Robust::new(&[], None, &f, &base), Ok(None));
