@@ -35,6 +35,8 @@ pub struct Jitter {
     /// The factor's index.
     pub factor: usize,
     pub sd: f64,
+    pub low: f64,
+    pub high: f64,
 }
 
 /// What a factor is, as far as the draws need: its key, bounds and jitter.
@@ -109,7 +111,12 @@ impl Robust {
             .filter_map(|(i, f)| f.jitter_sd.map(|sd| (i, f, sd)))
             .map(|(factor, f, sd)| {
                 if sd.is_finite() && sd > 0.0 {
-                    Ok(Jitter { factor, sd })
+                    Ok(Jitter {
+                        factor,
+                        sd,
+                        low: f.low,
+                        high: f.high,
+                    })
                 } else {
                     Err(RobustError::Jitter {
                         factor: f.name.to_string(),
@@ -222,14 +229,18 @@ impl Robust {
 
     /// A design point moved by draw `draw`'s jitter, each factor clipped to
     /// [low, high].
-    pub fn jittered(&self, draw: usize, point: &[f64], factors: &[FactorInfo]) -> Vec<f64> {
+    pub fn jittered(&self, draw: usize, point: &[f64]) -> Vec<f64> {
         let mut x = point.to_vec();
         let offsets = &self.draws[draw][self.uncertain.len()..];
         for (j, &o) in self.jitter.iter().zip(offsets) {
-            let f = &factors[j.factor];
-            x[j.factor] = (x[j.factor] + o).clamp(f.low, f.high);
+            x[j.factor] = (x[j.factor] + o).clamp(j.low, j.high);
         }
         x
+    }
+
+    /// Draw `draw`'s uncertain values, in `uncertain` order.
+    pub fn values(&self, draw: usize) -> &[f64] {
+        &self.draws[draw][..self.uncertain.len()]
     }
 
     /// Every uncertain key at its median: the nominal model.
@@ -295,7 +306,7 @@ mod tests {
             .unwrap();
         assert_eq!(r, again);
         // Jitter moves a point and clips at the bounds.
-        let near_top = r.jittered(0, &[17.999], &f);
+        let near_top = r.jittered(0, &[17.999]);
         assert!((15.0..=18.0).contains(&near_top[0]));
         let names: Vec<&str> = r.statistics.iter().map(|s| s.0.as_str()).collect();
         assert_eq!(names, DEFAULT);
@@ -397,6 +408,31 @@ high = 1.35e6
 samples = 32
 seed = 7
 "#;
+
+    /// Run p·M + d is design point p under draw d: the same draws at every
+    /// point (common random numbers), the factor jittered inside its range.
+    #[test]
+    fn runs_are_points_times_draws() {
+        let plan = SweepPlan::parse(SWEEP, "robust.toml").unwrap();
+        assert_eq!(plan.runs(), 4 * 32);
+        assert_eq!(
+            plan.columns(),
+            ["point", "sample", "tha", "clutch.pressure_max"]
+        );
+        for d in 0..32 {
+            let at = |p: usize| plan.row_values(p * 32 + d);
+            for p in 0..4 {
+                let v = at(p);
+                assert_eq!((v[0], v[1]), (p as f64, d as f64));
+                assert_eq!(v[3].to_bits(), at(0)[3].to_bits());
+                assert!((15.0..=18.0).contains(&v[2]));
+                assert!((v[2] - plan.points[p][0]).abs() < 0.2);
+                let params = plan.params(p * 32 + d).unwrap();
+                assert_eq!(params.get("clutch.pressure_max"), Some(v[3]));
+                assert_eq!(params.get("schedule.up.fue2.start"), Some(v[2]));
+            }
+        }
+    }
 
     #[test]
     fn a_sweep_file_carries_its_robust_design() {

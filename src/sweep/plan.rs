@@ -354,8 +354,8 @@ impl SweepPlan {
                 .and_then(|p| p.validate().map(|_| ()))
                 .map_err(|e| PlanError::Baseline(BaselineError::Params(e)))?;
         }
-        for run in 0..plan.points.len() {
-            plan.params(run)
+        for (run, x) in plan.points.iter().enumerate() {
+            plan.params_at(x)
                 .and_then(|p| p.validate().map(|_| ()))
                 .map_err(|error| PlanError::Run {
                     run,
@@ -366,8 +366,49 @@ impl SweepPlan {
         Ok(plan)
     }
 
+    /// The runs: one per design point, or in a robust sweep one per design
+    /// point and draw, point-major (run = point·M + draw).
     pub fn runs(&self) -> usize {
-        self.points.len()
+        self.points.len() * self.draws_per_point()
+    }
+
+    /// M in a robust sweep, else 1.
+    pub fn draws_per_point(&self) -> usize {
+        self.robust.as_ref().map_or(1, |r| r.samples)
+    }
+
+    /// The design point and (in a robust sweep) the draw of a run.
+    pub fn locate(&self, run: usize) -> (usize, Option<usize>) {
+        match &self.robust {
+            None => (run, None),
+            Some(r) => (run / r.samples, Some(run % r.samples)),
+        }
+    }
+
+    /// The columns between `run` and `status` in the results file: the
+    /// factors; in a robust sweep `point`, `sample`, the factors (jittered)
+    /// and the uncertain keys.
+    pub fn columns(&self) -> Vec<String> {
+        let Some(r) = &self.robust else {
+            return self.factor_names();
+        };
+        let mut cols = vec!["point".to_string(), "sample".to_string()];
+        cols.extend(self.factor_names());
+        cols.extend(r.uncertain.iter().map(|u| u.key.clone()));
+        cols
+    }
+
+    /// A run's values of [`SweepPlan::columns`].
+    pub fn row_values(&self, run: usize) -> Vec<f64> {
+        match (self.locate(run), &self.robust) {
+            ((p, Some(d)), Some(r)) => {
+                let mut v = vec![p as f64, d as f64];
+                v.extend(r.jittered(d, &self.points[p]));
+                v.extend_from_slice(r.values(d));
+                v
+            }
+            _ => self.points[run].clone(),
+        }
     }
 
     /// Every factor's coding (its bounds), in order.
@@ -386,9 +427,18 @@ impl SweepPlan {
         self.responses.iter().map(|&r| all[r].clone()).collect()
     }
 
-    /// The parameter set of one run: the base with every factor's key set.
+    /// The parameter set of one run: the base with every factor's key set;
+    /// in a robust sweep, at the point moved by the run's draw, with the
+    /// draw's uncertain values.
     pub fn params(&self, run: usize) -> Result<Params, ParamError> {
-        self.params_at(&self.points[run])
+        match (self.locate(run), &self.robust) {
+            ((p, Some(d)), Some(r)) => {
+                let mut params = self.params_at(&r.jittered(d, &self.points[p]))?;
+                r.apply(d, &mut params)?;
+                Ok(params)
+            }
+            _ => self.params_at(&self.points[run]),
+        }
     }
 
     /// The parameter set at any point (actual units, factor order).
@@ -405,9 +455,9 @@ impl SweepPlan {
         Model::new(self.params(run).expect("checked at load")).expect("checked at load")
     }
 
-    /// `tha = 15, thb = 12.5` for messages.
-    pub fn describe(&self, run: usize) -> String {
-        self.assignments(&self.points[run], |_| true, |x| x.to_string())
+    /// `tha = 15, thb = 12.5` for messages: design point `point`.
+    pub fn describe(&self, point: usize) -> String {
+        self.assignments(&self.points[point], |_| true, |x| x.to_string())
             .join(", ")
     }
 

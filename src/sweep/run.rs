@@ -98,7 +98,7 @@ pub fn run(
 ) -> Result<Summary, RunError> {
     let partial = sidecar(out, ".partial");
     let journal_path = sidecar(out, ".partial.json");
-    let header = results::header(&plan.factor_names(), &plan.responses);
+    let header = results::header(&plan.columns(), &plan.responses);
     let runs = shard_runs(plan.runs(), opts.shard);
     let mut journal = Journal {
         hash: plan.hash.clone(),
@@ -153,7 +153,7 @@ pub fn run(
         });
         let mut text = String::new();
         for (&r, o) in ids.iter().zip(&outcomes) {
-            text.push_str(&results::row(r, &plan.points[r], o, &plan.responses));
+            text.push_str(&results::row(r, &plan.row_values(r), o, &plan.responses));
         }
         file.write_all(text.as_bytes()).map_err(io(&partial))?;
         file.sync_data().map_err(io(&partial))?;
