@@ -13,6 +13,7 @@ mod map;
 mod objectives;
 mod optimize;
 mod physics;
+mod robust;
 mod rsm;
 mod sensitivity;
 mod slurm;
