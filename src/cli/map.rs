@@ -65,6 +65,7 @@ fn fixed_levels(plan: &SweepPlan, lattice: &Lattice, at: &[String]) -> Result<Ve
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec)?;
+    super::args::not_robust(&plan, "map")?;
     let lattice = Lattice::of(&plan).map_err(|error| Within {
         context: args.spec.display().to_string(),
         error,

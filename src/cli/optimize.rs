@@ -63,6 +63,7 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec)?;
+    super::args::not_robust(&plan, "optimize")?;
     let spec = args.spec.display();
     let on = match args.on {
         OnArg::Surrogate => On::Surrogate,

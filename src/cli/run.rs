@@ -24,7 +24,11 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plans: Vec<(SweepPlan, PathBuf)> = match &args.spec {
-        Some(path) => vec![(SweepPlan::load(path)?, args.out_dir.clone())],
+        Some(path) => {
+            let plan = SweepPlan::load(path)?;
+            super::args::not_robust(&plan, "run")?;
+            vec![(plan, args.out_dir.clone())]
+        }
         None => shipped::paper()
             .into_iter()
             .map(|plan| {

@@ -68,6 +68,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         return usage!("--resume continues the scheme kept by --runs FILE.csv; name that file");
     }
     let plan = SweepPlan::load(&args.spec)?;
+    super::args::not_robust(&plan, "sensitivity")?;
     let scheme = study::plan(&plan, args.samples, args.seed).map_err(|error| Within {
         context: format!("{}: Saltelli's scheme", args.spec.display()),
         error,

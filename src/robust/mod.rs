@@ -1,7 +1,7 @@
-//! Robust design (work in progress, on the `robust-draws` branch): the
-//! distributions of uncertain parameters ([`dist`]), a sweep's validated
-//! draws ([`draws`]), the statistics over them ([`stats`]) and a sweep's
-//! per-point file ([`summary`]).
+//! Robust design: the distributions of uncertain parameters ([`dist`]), a
+//! sweep's validated draws ([`draws`]), the statistics over them ([`stats`])
+//! and a robust sweep's per-point file ([`summary`]). A robust sweep runs
+//! every design point under the same M draws (common random numbers).
 
 pub mod dist;
 pub mod draws;

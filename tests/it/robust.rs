@@ -136,4 +136,24 @@ fn a_robust_sweep_writes_samples_and_points() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--shard"));
+    // The commands that do not take a robust sweep yet say so.
+    for command in ["run", "optimize", "map", "sensitivity", "slurm"] {
+        let mut args = vec![command, spec.to_str().unwrap()];
+        let target = dir.path().join(format!("{command}.out"));
+        let t = target.to_str().unwrap();
+        match command {
+            "run" | "map" => args.extend(["--out-dir", t]),
+            "slurm" => args.extend(["--tasks", "2", "--out", t]),
+            "optimize" => args.extend(["--objective", "ha"]),
+            _ => args.extend(["--samples", "4", "--out", t]),
+        }
+        let o = shiftsweep(&args);
+        assert_eq!(o.status.code(), Some(2), "{command}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("is robust"),
+            "{command}: {}",
+            stderr(&o)
+        );
+        assert!(!target.exists(), "{command} wrote {}", target.display());
+    }
 }
