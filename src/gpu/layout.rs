@@ -61,13 +61,16 @@ pub struct StateLayout {
     pub bands: Vec<(usize, usize)>,
     /// (window, signal) of every rate slot.
     pub rates: Vec<(usize, usize)>,
+    members: Vec<Member>,
 }
 
 impl StateLayout {
     pub fn of(record: &Record) -> StateLayout {
+        let (bands, rates) = (record.bands(), record.rates());
         StateLayout {
-            bands: record.bands(),
-            rates: record.rates(),
+            members: Self::layout(bands.len().max(1), rates.len().max(1)),
+            bands,
+            rates,
         }
     }
 
@@ -76,9 +79,12 @@ impl StateLayout {
     /// `event_frac`); the end values are [`NOT_SAMPLED`] until sampled; the
     /// flags are 0 or 1. `owc` is the one-way clutch's regime
     /// (`lockstep::OWC_*`), `kink` the index of the run's next schedule kink.
-    pub fn members(&self) -> Vec<Member> {
-        let b = self.bands.len().max(1);
-        let r = self.rates.len().max(1);
+    pub fn members(&self) -> &[Member] {
+        &self.members
+    }
+
+    /// The members with `b` band and `r` rate slots.
+    fn layout(b: usize, r: usize) -> Vec<Member> {
         vec![
             array("y", ix::N),
             array("carry", ix::N),
@@ -108,7 +114,7 @@ impl StateLayout {
 
     /// The element offset of member `name`.
     pub fn offset(&self, name: &str) -> usize {
-        offset(&self.members(), name)
+        offset(&self.members, name)
     }
 
     /// The initial state of a run (MODEL.md §5): at rest in the low gear,

@@ -51,7 +51,7 @@ pub fn source(precision: Precision, variant: &Variant) -> String {
     let mut out = format!("{prelude}\n");
     for line in template.lines() {
         match line.trim().strip_prefix("//@generated ") {
-            Some("RunState") => out += &wgsl_struct("RunState", &state.members()),
+            Some("RunState") => out += &wgsl_struct("RunState", state.members()),
             Some("PerRun") => out += &per_run(&variant.varying),
             Some("sample_windows") => out += &sample_windows(&state),
             Some(other) => panic!("drivetrain.wgsl: unknown generated part `{other}`"),

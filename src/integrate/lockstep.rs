@@ -175,12 +175,8 @@ pub struct Lockstep<E: Element, const W: usize> {
 }
 
 impl<E: Element, const W: usize> Lockstep<E, W> {
-    /// Sets every run at its initial state (MODEL.md §5), to keep every response.
-    pub fn new(models: &[Model]) -> Result<Self, GridMismatch> {
-        Self::recording(models, Record::all())
-    }
-
-    /// Sets every run at its initial state, to keep what `record` names.
+    /// Sets every run at its initial state (MODEL.md §5), to keep what
+    /// `record` names.
     pub fn recording(models: &[Model], record: Record) -> Result<Self, GridMismatch> {
         let grid = Grid::of(models)?.recording(record);
         let groups = models

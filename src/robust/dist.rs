@@ -198,8 +198,9 @@ impl Distribution {
         self.quantile(0.5)
     }
 
-    /// The CDF F(x) (for tests of the draws' marginals).
-    pub fn cdf(&self, x: f64) -> f64 {
+    /// The CDF F(x), for the tests of the quantiles and the draws' marginals.
+    #[cfg(test)]
+    fn cdf(&self, x: f64) -> f64 {
         match *self {
             Distribution::Uniform { low, high } => ((x - low) / (high - low)).clamp(0.0, 1.0),
             Distribution::Normal {

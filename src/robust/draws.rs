@@ -243,14 +243,6 @@ impl Robust {
         &self.draws[draw][..self.uncertain.len()]
     }
 
-    /// Every uncertain key at its median: the nominal model.
-    pub fn nominal(&self, p: &mut Params) -> Result<(), ParamError> {
-        for u in &self.uncertain {
-            p.set(&u.key, Value::Number(u.dist.median()))?;
-        }
-        Ok(())
-    }
-
     /// `key = value, …` of one draw (for messages).
     pub fn describe(&self, draw: usize) -> String {
         self.uncertain

@@ -92,7 +92,7 @@ fn wgsl_layouts_match() {
             for (name, host, len) in [
                 ("Consts", consts, RunConsts::<f32>::LEN),
                 ("PerRun", per_run, variant.varying.pick(&[0.0; 122]).len()),
-                ("RunState", offsets(&state.members()), state.elements()),
+                ("RunState", offsets(state.members()), state.elements()),
             ] {
                 let (wgsl, size) = members(&module, name);
                 let host: Vec<(String, usize)> =
