@@ -382,6 +382,19 @@ impl Status {
         }
     }
 
+    /// The status a results file names.
+    pub fn parse(name: &str) -> Option<Status> {
+        [
+            Status::Ok,
+            Status::NoLock,
+            Status::NoEngage,
+            Status::Overspeed,
+            Status::NonFinite,
+        ]
+        .into_iter()
+        .find(|s| s.name() == name)
+    }
+
     /// Priority: non_finite > overspeed > no_lock > no_engage.
     pub fn from_flags(f: &StatusFlags) -> Status {
         if f.non_finite {
@@ -506,6 +519,13 @@ impl Outcome {
     /// The value of a named response.
     pub fn get(&self, name: &str) -> Option<f64> {
         response_index(name).ok().and_then(|i| self.responses[i])
+    }
+
+    /// The value in column `k` (a catalogue response, or in a robust
+    /// point's outcome any column of `robust::column`); None where there is
+    /// none.
+    pub fn value(&self, k: usize) -> Option<f64> {
+        self.responses.get(k).copied().flatten()
     }
 }
 

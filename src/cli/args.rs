@@ -236,16 +236,3 @@ pub fn positive(s: &str) -> Result<f64, String> {
     }
     Ok(v)
 }
-
-/// Refuses a robust sweep (`[robust]`) in a command that does not take one
-/// yet: only `sweep` (run whole), `validate` and `bench` do.
-pub fn not_robust(plan: &SweepPlan, command: &str) -> Result<(), Failure> {
-    if plan.robust.is_some() {
-        return usage!(
-            "{command}: sweep `{}` is robust ([robust]), which `{command}` does not take yet; \
-             `sweep` it whole for its per-point statistics",
-            plan.name
-        );
-    }
-    Ok(())
-}

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use shiftsweep::metrics::{catalogue, response_index};
 use shiftsweep::report;
+use shiftsweep::robust::column;
 use shiftsweep::rsm::{self, ModelChoice, Order, data::Data};
 
 use super::args::{out_file, print_json, unit_interval, write};
@@ -88,9 +88,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let subject = report::fit::Subject {
         response: &args.response,
-        unit: response_index(&args.response)
-            .ok()
-            .map(|i| catalogue()[i].unit()),
+        unit: column::index(&args.response).ok().map(column::unit),
         model: analysis.model_name(args.reduce),
         data: &data,
     };

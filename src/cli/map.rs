@@ -65,7 +65,6 @@ fn fixed_levels(plan: &SweepPlan, lattice: &Lattice, at: &[String]) -> Result<Ve
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec)?;
-    super::args::not_robust(&plan, "map")?;
     let lattice = Lattice::of(&plan).map_err(|error| Within {
         context: args.spec.display().to_string(),
         error,
@@ -81,7 +80,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             out
         }
     };
-    let table = Table::read(&data, &plan.factor_names(), &plan.response_names())?;
+    let table = Table::read(&data, &plan.factor_names(), &plan.output_names())?;
     let (fields, absent) = lattice.fields(&table).map_err(|error| Within {
         context: format!("{} (the grid of {})", data.display(), args.spec.display()),
         error,

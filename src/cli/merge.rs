@@ -1,11 +1,14 @@
-//! `merge`: the parts of a sharded sweep rejoined into the unsharded file.
+//! `merge`: the parts of a sharded sweep rejoined into the unsharded file;
+//! a robust sweep's parts (its runs) into FILE.samples.csv and its
+//! per-point FILE.csv, which needs the sweep file.
 
 use std::path::{Path, PathBuf};
 
-use shiftsweep::sweep::merge;
+use shiftsweep::results::sidecar;
+use shiftsweep::sweep::{SweepPlan, merge, points};
 
-use super::Failure;
 use super::args::out_file;
+use super::{Failure, usage};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -14,16 +17,68 @@ pub struct Args {
     parts: Vec<PathBuf>,
     #[arg(long, value_name = "FILE.csv")]
     out: PathBuf,
+    /// The sweep file: needed for a robust sweep's parts, whose per-point
+    /// file is computed from every run.
+    #[arg(long, value_name = "SPEC.toml")]
+    spec: Option<PathBuf>,
+}
+
+/// A file's meta, where it has a readable one.
+fn meta(path: &Path) -> Option<serde_json::Value> {
+    let bytes = std::fs::read(sidecar(path, ".meta.json")).ok()?;
+    serde_json::from_slice(&bytes).ok()
 }
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     out_file("--out", &args.out)?;
+    let plan = args.spec.as_deref().map(SweepPlan::load).transpose()?;
+    let robust = args
+        .parts
+        .iter()
+        .find_map(|p| meta(p))
+        .is_some_and(|m| m["robust"] == true);
+    let plan = match plan {
+        Some(plan) if robust && plan.robust.is_none() => {
+            return usage!(
+                "--spec: `{}` has no [robust] table, but the parts are a robust sweep's runs",
+                plan.name
+            );
+        }
+        Some(plan) => Some(plan),
+        None if robust => {
+            return usage!(
+                "--spec: the parts are a robust sweep's runs; give its sweep file (--spec SPEC.toml) to write the per-point file"
+            );
+        }
+        None => None,
+    };
+    let runs_out = if robust {
+        points::samples_path(&args.out)
+    } else {
+        args.out.clone()
+    };
     let parts: Vec<&Path> = args.parts.iter().map(PathBuf::as_path).collect();
-    let rows = merge::merge(&parts, &args.out)?;
+    let rows = merge::merge(&parts, &runs_out)?;
     eprintln!(
         "{}: {rows} rows from {} parts",
-        args.out.display(),
+        runs_out.display(),
         parts.len()
+    );
+    let Some(plan) = plan.filter(|_| robust) else {
+        return Ok(());
+    };
+    let merged = meta(&runs_out).unwrap_or_default();
+    if merged["spec"]["hash"] != plan.hash.as_str() {
+        return usage!(
+            "--spec: `{}` is not the sweep file the parts ran (its hash differs: edited since?)",
+            args.spec.as_deref().unwrap_or(Path::new("")).display()
+        );
+    }
+    points::write(&plan, &runs_out, &merged, &args.out)?;
+    eprintln!(
+        "{}: {} design points",
+        args.out.display(),
+        plan.points.len()
     );
     Ok(())
 }

@@ -222,7 +222,7 @@ impl Classify for RunError {
     fn kind(&self) -> Kind {
         match self {
             RunError::Resume { .. } => Kind::Input,
-            RunError::Io { .. } => Kind::Failed,
+            RunError::Io { .. } | RunError::Samples(_) => Kind::Failed,
         }
     }
 }
@@ -252,7 +252,8 @@ impl Classify for PipelineError {
             PipelineError::Data(_)
             | PipelineError::Table(_)
             | PipelineError::Objective(_)
-            | PipelineError::Grid { .. } => Kind::Input,
+            | PipelineError::Grid { .. }
+            | PipelineError::Fresh(_) => Kind::Input,
             PipelineError::Map(_) | PipelineError::Plot(_) | PipelineError::Io { .. } => {
                 Kind::Failed
             }

@@ -5,13 +5,13 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use shiftsweep::metrics::response_index;
 use shiftsweep::optimize::pattern;
 use shiftsweep::optimize::simulator::Simulator;
 use shiftsweep::optimize::strategy::On;
 use shiftsweep::optimize::surrogate::Surfaces;
 use shiftsweep::pipeline;
 use shiftsweep::report;
+use shiftsweep::robust::column;
 use shiftsweep::sweep::SweepPlan;
 
 use super::args::{DeviceArgs, PrecisionArg, at_least, print_json, unit_interval};
@@ -54,7 +54,8 @@ pub struct Args {
     /// Mesh size (coded units, in (0, 1)) that ends the search on the simulator.
     #[arg(long, default_value_t = 1e-3, value_parser = unit_interval)]
     tol: f64,
-    /// Most runs the search on the simulator may use.
+    /// Most points the search on the simulator may simulate (each of a
+    /// robust sweep's is M runs).
     #[arg(long, default_value_t = 5000, value_name = "N", value_parser = at_least::<1>)]
     max_runs: usize,
     #[arg(long)]
@@ -63,7 +64,6 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec)?;
-    super::args::not_robust(&plan, "optimize")?;
     let spec = args.spec.display();
     let on = match args.on {
         OnArg::Surrogate => On::Surrogate,
@@ -93,8 +93,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             };
             let mut r = [0; 2];
             for (slot, name) in r.iter_mut().zip([a, b]) {
-                let i = response_index(name)?;
-                if !plan.responses.contains(&i) {
+                let i = column::index(name)?;
+                if !plan.outputs().contains(&i) {
                     return usage!("--pareto: `{name}` is not among {spec}'s responses");
                 }
                 *slot = i;
@@ -114,10 +114,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     };
     let surfaces = Surfaces::of(&fits);
     let backend = args.device.open(args.precision)?;
-    let sim = Simulator {
-        plan: &plan,
-        backend: backend.as_ref(),
-    };
+    let sim = Simulator::new(&plan, backend.as_ref());
     if let Some(r) = pareto {
         let constraints = objective.map(|o| o.constraints.clone()).unwrap_or_default();
         let front = pipeline::pareto(&plan, r, &constraints, &surfaces, &sim, args.points)?;
@@ -136,12 +133,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             &plan,
             objective,
             &strategy,
-            &plan.responses,
+            &plan.outputs(),
         ))
     } else {
         print!(
             "{}",
-            report::optimum::text(&plan, objective, &strategy, &plan.responses)
+            report::optimum::text(&plan, objective, &strategy, &plan.outputs())
         );
         Ok(())
     }

@@ -26,7 +26,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let plans: Vec<(SweepPlan, PathBuf)> = match &args.spec {
         Some(path) => {
             let plan = SweepPlan::load(path)?;
-            super::args::not_robust(&plan, "run")?;
             vec![(plan, args.out_dir.clone())]
         }
         None => shipped::paper()

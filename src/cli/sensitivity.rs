@@ -68,7 +68,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         return usage!("--resume continues the scheme kept by --runs FILE.csv; name that file");
     }
     let plan = SweepPlan::load(&args.spec)?;
-    super::args::not_robust(&plan, "sensitivity")?;
     let scheme = study::plan(&plan, args.samples, args.seed).map_err(|error| Within {
         context: format!("{}: Saltelli's scheme", args.spec.display()),
         error,
@@ -95,7 +94,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| scratch.path().join("saltelli.csv"));
     args.running.sweep(&scheme, backend.as_ref(), &runs)?;
-    let table = Table::read(&runs, &scheme.factor_names(), &scheme.response_names())?;
+    let table = Table::read(&runs, &scheme.factor_names(), &scheme.output_names())?;
     let results = study::analyse(&scheme, &table, &surfaces).map_err(|error| Within {
         context: runs.display().to_string(),
         error,

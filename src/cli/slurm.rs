@@ -53,7 +53,6 @@ pub struct Args {
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     let plan = SweepPlan::load(&args.spec)?;
-    super::args::not_robust(&plan, "slurm")?;
     let backend = match (args.backend, args.gpus_per_task) {
         (Some(b), Some(_)) if b != BackendArg::Gpu => {
             return usage!("--gpus-per-task asks for GPUs: it needs --backend gpu (or none)");

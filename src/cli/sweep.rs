@@ -1,12 +1,10 @@
 //! `sweep`: every run of a sweep file (or one shard of it) into a results CSV.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use shiftsweep::results::{AtomicFile, Table, sidecar};
-use shiftsweep::robust::summary;
-use shiftsweep::sweep::SweepPlan;
 use shiftsweep::sweep::run as sweep_run;
 use shiftsweep::sweep::shard::{ShardArg, shard_runs};
+use shiftsweep::sweep::{SweepPlan, points};
 
 use super::args::{DeviceArgs, PrecisionArg, at_least, out_file, runs_line};
 use super::{Failure, usage};
@@ -16,6 +14,8 @@ pub struct Args {
     /// The sweep file (TOML).
     spec: PathBuf,
     /// The results CSV; its meta file is written beside it (FILE.csv.meta.json).
+    /// A robust sweep writes its runs to FILE.samples.csv and one row per
+    /// design point here (a shard of one: its runs here, for `merge`).
     #[arg(long, value_name = "FILE.csv")]
     out: PathBuf,
     #[command(flatten)]
@@ -54,11 +54,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         );
     }
     let shard = args.shard.map(ShardArg::resolve).transpose()?;
-    if plan.robust.is_some() && shard.is_some() {
-        return usage!(
-            "--shard: a robust sweep is run whole for now (its per-point file needs every draw)"
-        );
-    }
     out_file("--out", &args.out)?;
     let backend = args.device.open(args.precision)?;
     let opts = sweep_run::Options {
@@ -71,18 +66,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         let runs = shard_runs(plan.runs(), shard).len();
         eprintln!("{}", runs_line(&plan.name, runs, backend.as_ref()));
     }
-    // A robust sweep's runs go to FILE.samples.csv; FILE.csv has one row per
-    // design point, from all of them.
-    let samples = args.out.with_extension("samples.csv");
-    let runs_out = if plan.robust.is_some() {
-        &samples
-    } else {
-        &args.out
-    };
-    let summary = sweep_run::run(&plan, backend.as_ref(), &opts, runs_out)?;
-    if plan.robust.is_some() {
-        write_points(&plan, &samples, &args.out)?;
-    }
+    let summary = sweep_run::run(&plan, backend.as_ref(), &opts, &args.out)?;
     if !args.quiet {
         eprintln!(
             "{}: {} rows ({} computed) in {:.2} s, {:.0} runs/s, {:.3e} steps/s",
@@ -93,37 +77,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             summary.runs_per_s,
             summary.meta["steps_per_s"].as_f64().unwrap_or(0.0)
         );
+        if plan.robust.is_some() && shard.is_none() {
+            eprintln!(
+                "{}: {} design points, their runs in {}",
+                args.out.display(),
+                plan.points.len(),
+                points::samples_path(&args.out).display()
+            );
+        }
     }
-    Ok(())
-}
-
-/// A robust sweep's per-point file and its meta file, from its samples.
-fn write_points(plan: &SweepPlan, samples: &Path, out: &Path) -> Result<(), Failure> {
-    let robust = plan.robust.as_ref().expect("a robust sweep");
-    let responses = plan.response_names();
-    let table = Table::read(samples, &["point".to_string()], &responses)?;
-    let text = summary::summarise(
-        &plan.factor_names(),
-        &responses,
-        &plan.points,
-        robust,
-        &table,
-    );
-    AtomicFile::write(out, text.as_bytes())?;
-    let meta = serde_json::json!({
-        "spec": { "name": plan.name, "hash": plan.hash },
-        "samples_file": samples.display().to_string(),
-        "points": plan.points.len(),
-        "samples_per_point": robust.samples,
-        "seed": robust.seed,
-        "draws": "Owen-scrambled Sobol' points (sobol_burley), at the middle of their 2^-24 cells, through each inverse CDF; the same draws at every point",
-        "quantiles": "linear interpolation between order statistics (numpy's default, type 7)",
-        "uncertain": robust.uncertain.iter().map(|u| serde_json::json!({"key": u.key, "dist": format!("{:?}", u.dist)})).collect::<Vec<_>>(),
-        "jitter": robust.jitter.iter().map(|j| serde_json::json!({"factor": plan.factors[j.factor].name, "sd": j.sd})).collect::<Vec<_>>(),
-        "statistics": robust.statistics.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(),
-    });
-    let mut bytes = serde_json::to_vec_pretty(&meta)?;
-    bytes.push(b'\n');
-    AtomicFile::write(&sidecar(out, ".meta.json"), &bytes)?;
     Ok(())
 }

@@ -9,13 +9,14 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::metrics::{Outcome, Precision, Status, catalogue, response_names};
+use crate::metrics::{Outcome, Precision, Status};
 use crate::model::key_unit;
 use crate::optimize::simulator;
 use crate::optimize::surrogate::Surfaces;
 use crate::report::plot::{self, Axes, Mark, PlotError};
 use crate::report::short;
 use crate::results::{AtomicFile, fmt_float};
+use crate::robust::column;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
 use lattice::{Field, Lattice, partial};
@@ -133,9 +134,9 @@ pub fn surface_slice(plan: &SweepPlan, surfaces: &Surfaces, axes: [usize; 2], at
     };
     let (xs, ys) = (levels(axes[0]), levels(axes[1]));
     let values = plan
-        .responses
-        .iter()
-        .map(|&r| {
+        .outputs()
+        .into_iter()
+        .map(|r| {
             let s = surfaces.get(r);
             xs.iter()
                 .flat_map(|&x| ys.iter().map(move |&y| (x, y)))
@@ -170,13 +171,13 @@ pub fn grid_optimum(
     // empty, which the cost treats as no value).
     let mut outcome = Outcome {
         status: Status::Ok,
-        responses: vec![None; catalogue().len()],
+        responses: vec![None; column::count()],
         precision: Precision::F64,
     };
     let mut best: Option<(usize, f64)> = None;
     let mut m = vec![0; lattice.dims()];
     for i in 0..lattice.len() {
-        for (&r, f) in plan.responses.iter().zip(fields) {
+        for (&r, f) in plan.outputs().iter().zip(fields) {
             outcome.responses[r] = f[i];
         }
         lattice.unflatten(i, &mut m);
@@ -225,7 +226,7 @@ pub fn factor_label(plan: &SweepPlan, k: usize) -> String {
 
 /// `up.engine_speed.overshoot, rad/s`
 pub fn response_label(r: usize) -> String {
-    format!("{}, {}", response_names()[r], catalogue()[r].unit())
+    format!("{}, {}", column::name(r), column::unit(r))
 }
 
 /// The fixed factors of a slice, `thc = 10.5`, for titles.
@@ -244,7 +245,7 @@ pub fn stem(kind: &str, plan: &SweepPlan, s: &Slice, r: usize) -> String {
         "{kind}-{}-{}-{}",
         plan.factors[s.axes[0]].name,
         plan.factors[s.axes[1]].name,
-        response_names()[r]
+        column::name(r)
     )
 }
 
@@ -258,7 +259,6 @@ pub fn write_slice(
     what: &str,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, MapError> {
-    let names = response_names();
     let [a, b] = s.axes;
     let axes = |title: String| Axes {
         title,
@@ -307,11 +307,11 @@ pub fn write_slice(
     }
     let mut files = Vec::new();
     let fixed = fixed_text(plan, s);
-    for (ri, &r) in plan.responses.iter().enumerate() {
+    for (ri, &r) in plan.outputs().iter().enumerate() {
         let path = dir.join(format!("{}.png", stem("map", plan, s, r)));
         plot::heatmap(
             &path,
-            &axes(format!("{} ({what}){fixed}", names[r])),
+            &axes(format!("{} ({what}){fixed}", column::name(r))),
             &s.values[ri],
             &response_label(r),
             &marks,
@@ -322,7 +322,10 @@ pub fn write_slice(
             let factor_names = plan.factor_names();
             plot::categories(
                 &path,
-                &axes(format!("most influential factor on {}{fixed}", names[r])),
+                &axes(format!(
+                    "most influential factor on {}{fixed}",
+                    column::name(r)
+                )),
                 &local.influential,
                 &factor_names,
                 "largest |∂y/∂x|·range/2",
@@ -346,7 +349,6 @@ pub fn write_slice(
 /// grid also `d(<response>)/d(<factor>)` for every factor and
 /// `influential(<response>)`. Rows: the x level slowest.
 pub fn slice_csv(plan: &SweepPlan, s: &Slice) -> String {
-    let names = response_names();
     let mut head: Vec<String> = vec![
         plan.factors[s.axes[0]].name.clone(),
         plan.factors[s.axes[1]].name.clone(),
@@ -355,12 +357,12 @@ pub fn slice_csv(plan: &SweepPlan, s: &Slice) -> String {
         .filter(|k| !s.axes.contains(k))
         .collect();
     head.extend(others.iter().map(|&k| plan.factors[k].name.clone()));
-    head.extend(plan.responses.iter().map(|&r| names[r].clone()));
-    for (&r, _) in plan.responses.iter().zip(&s.local) {
+    head.extend(plan.outputs().iter().map(|&r| column::name(r)));
+    for (&r, _) in plan.outputs().iter().zip(&s.local) {
         for f in &plan.factors {
-            head.push(format!("d({})/d({})", names[r], f.name));
+            head.push(format!("d({})/d({})", column::name(r), f.name));
         }
-        head.push(format!("influential({})", names[r]));
+        head.push(format!("influential({})", column::name(r)));
     }
     let mut out = head.join(",");
     out.push('\n');

@@ -7,22 +7,101 @@ use super::pattern::{self, Found, Settings};
 use crate::backend::Backend;
 use crate::metrics::{Outcome, Record, Status};
 use crate::model::Model;
+use crate::robust::column;
+use crate::robust::draws::Robust;
+use crate::robust::summary;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
 
+/// The simulator of a sweep: one run per point, or in a robust sweep M runs
+/// per point (its draws, or fresh ones) reduced to the point's statistics.
 pub struct Simulator<'a> {
     pub plan: &'a SweepPlan,
     pub backend: &'a dyn Backend,
+    /// A robust sweep's draws (None for a nominal sweep).
+    pub draws: Option<&'a Robust>,
 }
 
-impl Simulator<'_> {
+impl<'a> Simulator<'a> {
+    /// The sweep's own simulator: nominal, or robust over its draws.
+    pub fn new(plan: &'a SweepPlan, backend: &'a dyn Backend) -> Simulator<'a> {
+        Simulator {
+            plan,
+            backend,
+            draws: plan.robust.as_ref(),
+        }
+    }
+
     /// Runs every point as one batch; `None` where the point's parameter set
-    /// is invalid (MODEL.md §1), which no run can represent.
+    /// is invalid (MODEL.md §1), which no run can represent. A robust
+    /// point's outcome holds its [`crate::robust::column`] values (ok_fraction,
+    /// statistics), computed as from its samples file.
     pub fn outcomes(&self, points: &[Vec<f64>]) -> Vec<Option<Outcome>> {
+        let Some(robust) = self.draws else {
+            return self.runs(points);
+        };
+        let m = robust.samples;
+        let responses = &self.plan.responses;
+        self.samples(robust, points)
+            .into_iter()
+            .map(|draws| {
+                let draws = draws?;
+                let status: Vec<Status> = draws.iter().map(|o| o.status).collect();
+                let values: Vec<Vec<Option<f64>>> = responses
+                    .iter()
+                    .map(|&r| (0..m).map(|i| draws[i].value(r)).collect())
+                    .collect();
+                Some(summary::point(&status, &values, responses, robust))
+            })
+            .collect()
+    }
+
+    /// Every draw's outcome at each point (values as the samples file holds
+    /// them), `robust`'s draws moving the point and setting the uncertain
+    /// keys; `None` where a draw's parameter set at the point is invalid.
+    pub fn samples(&self, robust: &Robust, points: &[Vec<f64>]) -> Vec<Option<Vec<Outcome>>> {
+        let m = robust.samples;
+        let model = |x: &[f64], d: usize| {
+            let mut p = self.plan.params_at(&robust.jittered(d, x)).ok()?;
+            robust.apply(d, &mut p).ok()?;
+            Model::new(p).ok()
+        };
+        let per_point: Vec<Option<Vec<Model>>> = points
+            .iter()
+            .map(|x| (0..m).map(|d| model(x, d)).collect())
+            .collect();
+        let models: Vec<Option<Model>> = per_point
+            .iter()
+            .flatten()
+            .flat_map(|ms| ms.iter().cloned().map(Some))
+            .collect();
+        let mut out = self.batch(&models).into_iter().flatten();
+        per_point
+            .iter()
+            .map(|ms| {
+                ms.as_ref()?;
+                let runs = out.by_ref().take(m).map(|mut o| {
+                    for v in o.responses.iter_mut().flatten() {
+                        *v = o.precision.shortest(*v);
+                    }
+                    o
+                });
+                Some(runs.collect())
+            })
+            .collect()
+    }
+
+    /// One run per point.
+    fn runs(&self, points: &[Vec<f64>]) -> Vec<Option<Outcome>> {
         let models: Vec<Option<Model>> = points
             .iter()
             .map(|x| self.plan.params_at(x).ok().and_then(|p| Model::new(p).ok()))
             .collect();
+        self.batch(&models)
+    }
+
+    /// The valid models as one batch, recording the sweep's responses.
+    fn batch(&self, models: &[Option<Model>]) -> Vec<Option<Outcome>> {
         let valid: Vec<Model> = models.iter().flatten().cloned().collect();
         let record = Record::of(&self.plan.responses);
         let mut out = self
@@ -56,17 +135,18 @@ impl Simulator<'_> {
 }
 
 /// The objective's cost of one run, constraints aside: `None` unless the
-/// run is `ok` and every response it uses exists.
+/// run is `ok` and every response it uses exists. A robust point (its
+/// outcome holds `ok_fraction`) needs only the values: its statistics are
+/// over its ok draws, and its failures are the constraints' business
+/// (`ok_fraction >= 0.99`).
 pub fn unconstrained_cost(objective: &Objective, o: &Outcome) -> Option<f64> {
-    if o.status != Status::Ok
-        || objective
-            .responses()
-            .iter()
-            .any(|&k| o.responses[k].is_none())
+    let per_point = o.value(column::ok_fraction()).is_some();
+    if (o.status != Status::Ok && !per_point)
+        || objective.responses().iter().any(|&k| o.value(k).is_none())
     {
         return None;
     }
-    Some(objective.cost(&|k| o.responses[k].expect("checked")))
+    Some(objective.cost(&|k| o.value(k).expect("checked")))
 }
 
 /// Whether a run meets every response constraint (within FEASIBILITY
@@ -77,7 +157,7 @@ pub fn feasible(objective: &Objective, x: &[f64], o: &Outcome) -> bool {
         .iter()
         .filter(|c| !c.is_linear())
         .all(|c| {
-            let r = |k: usize| o.responses[k].unwrap_or(f64::NAN);
+            let r = |k: usize| o.value(k).unwrap_or(f64::NAN);
             // NaN (a missing response) fails the comparison: infeasible.
             c.excess(x, &r) <= FEASIBILITY * c.bound.abs().max(1.0)
         })

@@ -97,7 +97,7 @@ impl Strategy {
     }
 
     pub fn simulated(&self, response: usize) -> Option<f64> {
-        self.simulated.as_ref().and_then(|o| o.responses[response])
+        self.simulated.as_ref().and_then(|o| o.value(response))
     }
 
     /// An objective's value here, its constraints aside: on the surfaces

@@ -97,7 +97,7 @@ pub fn starts(factors: usize) -> usize {
 
 /// A response an objective needs that has no fitted surface (catalogue index).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)", crate::metrics::response_names()[*.0])]
+#[error("`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)", crate::robust::column::name(self.0))]
 pub struct NoSurface(pub usize);
 
 /// Minimises `objective` on `surfaces` over the box `bounds`; `Err` names the

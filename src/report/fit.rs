@@ -4,8 +4,8 @@
 
 use serde_json::{Map, Value, json};
 
-use crate::metrics::{catalogue, response_names};
 use crate::optimize::surrogate::Fitted;
+use crate::robust::column;
 use crate::rsm::Analysis;
 use crate::rsm::anova::Source;
 use crate::rsm::data::Data;
@@ -317,7 +317,7 @@ pub fn surface_csv(a: &Analysis) -> String {
 fn subject<'a>(name: &'a str, f: &'a Fitted, model: String) -> Subject<'a> {
     Subject {
         response: name,
-        unit: Some(catalogue()[f.response].unit()),
+        unit: Some(column::unit(f.response)),
         model,
         data: &f.data,
     }
@@ -325,11 +325,10 @@ fn subject<'a>(name: &'a str, f: &'a Fitted, model: String) -> Subject<'a> {
 
 /// fits.json: one entry per response, the full analysis or why it failed.
 pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
-    let names = response_names();
     let entries: Vec<Value> = fits
         .iter()
         .map(|f| {
-            let name = &names[f.response];
+            let name = &column::name(f.response);
             match &f.analysis {
                 Ok(a) => json(a, &subject(name, f, a.model_name(plan.fit.reduce))),
                 Err(e) => json!({ "response": name, "error": e.to_string() }),
@@ -343,10 +342,9 @@ pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
 
 /// anova.md: every response's ANOVA report.
 pub fn anova_md(plan: &SweepPlan, fits: &[Fitted]) -> String {
-    let names = response_names();
     let mut out = format!("# {}: response surfaces\n", plan.name);
     for f in fits {
-        let name = &names[f.response];
+        let name = &column::name(f.response);
         out.push_str(&format!("\n## {name}\n\n"));
         match &f.analysis {
             Ok(a) => {

@@ -12,6 +12,7 @@ pub mod figures;
 pub mod fit;
 pub mod optimum;
 pub mod plot;
+pub mod robust;
 pub mod sensitivity;
 
 use serde_json::{Map, Value, json};

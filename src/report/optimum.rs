@@ -6,11 +6,11 @@
 use serde_json::{Map, Value, json};
 
 use super::{fmt_float, opt, sig};
-use crate::metrics::{catalogue, response_names};
 use crate::optimize::Solution;
 use crate::optimize::pareto::Point;
 use crate::optimize::strategy::{On, Search, Strategy};
 use crate::optimize::surrogate::Fitted;
+use crate::robust::column;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::{Goal, Objective};
 use crate::sweep::run::Summary;
@@ -28,7 +28,7 @@ fn csv_opt(x: Option<f64>) -> String {
 }
 
 fn unit(r: usize) -> String {
-    catalogue()[r].unit()
+    column::unit(r)
 }
 
 /// `y − ŷ` and `100·(y − ŷ)/|ŷ|`: how far the simulation is from the surface.
@@ -41,7 +41,6 @@ fn gap(predicted: Option<f64>, simulated: Option<f64>) -> (Option<f64>, Option<f
 
 /// "Σ w·r/s" or "D(…)", for reports.
 pub fn describe(o: &Objective) -> String {
-    let names = response_names();
     let goal = match &o.goal {
         Goal::Minimize(t) => format!(
             "minimize {}",
@@ -52,7 +51,7 @@ pub fn describe(o: &Objective) -> String {
                     } else {
                         format!("{}·", t.weight)
                     };
-                    format!("{w}{}/{}", names[t.response], t.scale)
+                    format!("{w}{}/{}", column::name(t.response), t.scale)
                 })
                 .collect::<Vec<_>>()
                 .join(" + ")
@@ -60,7 +59,7 @@ pub fn describe(o: &Objective) -> String {
         Goal::Desirability(t) => format!(
             "maximize the desirability of {}",
             t.iter()
-                .map(|t| names[t.response].clone())
+                .map(|t| column::name(t.response))
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
@@ -134,8 +133,11 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
             ""
         }
     ));
-    let names = response_names();
-    let w = responses.iter().map(|&r| names[r].len()).max().unwrap_or(8);
+    let w = responses
+        .iter()
+        .map(|&r| column::name(r).len())
+        .max()
+        .unwrap_or(8);
     out.push_str(&format!(
         "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  unit\n",
         "response", "surface", "simulated", "gap", "gap %"
@@ -145,7 +147,7 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         let (g, gp) = gap(p, y);
         out.push_str(&format!(
             "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  {}\n",
-            names[r],
+            column::name(r),
             opt(p, six),
             opt(y, six),
             opt(g, six),
@@ -157,10 +159,9 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
 }
 
 fn by_name(pairs: impl Iterator<Item = (usize, Option<f64>)>) -> Value {
-    let names = response_names();
     Value::Object(
         pairs
-            .map(|(r, v)| (names[r].clone(), json!(v)))
+            .map(|(r, v)| (column::name(r), json!(v)))
             .collect::<Map<_, _>>(),
     )
 }
@@ -210,13 +211,12 @@ pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
 /// optimum.csv: per strategy two rows, `surface` (the predictions) and
 /// `simulation`; columns strategy, source, status, value, factors, responses.
 pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
-    let names = response_names();
     let mut out = format!(
         "strategy,source,status,value,{},{}\n",
         plan.factor_names().join(","),
-        plan.responses
+        plan.outputs()
             .iter()
-            .map(|&r| names[r].as_str())
+            .map(|&r| column::name(r))
             .collect::<Vec<_>>()
             .join(",")
     );
@@ -233,7 +233,7 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
                 s.simulated(r)
             }),
         ] {
-            let ys: Vec<String> = plan.responses.iter().map(|&r| csv_opt(get(r))).collect();
+            let ys: Vec<String> = plan.outputs().iter().map(|&r| csv_opt(get(r))).collect();
             out.push_str(&format!(
                 "{},{source},{status},{},{},{}\n",
                 s.name,
@@ -247,7 +247,8 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
 }
 
 /// A Markdown table row.
-fn row(cells: &[String]) -> String {
+/// A Markdown table row.
+pub fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
@@ -257,24 +258,23 @@ fn comparison(
     strategies: &[Strategy],
     get: &dyn Fn(&Strategy, usize) -> Option<f64>,
 ) -> String {
-    let names = response_names();
     let mut head = vec!["strategy".to_string()];
     head.extend(
-        plan.responses
+        plan.outputs()
             .iter()
-            .map(|&r| format!("{} ({})", names[r], unit(r))),
+            .map(|&r| format!("{} ({})", column::name(r), unit(r))),
     );
     let mut out = row(&head);
     out.push_str(&row(&vec!["---".to_string(); head.len()]));
     let base = strategies.iter().find(|s| s.name == "baseline");
     for s in strategies {
         let mut cells = vec![s.name.clone()];
-        cells.extend(plan.responses.iter().map(|&r| opt(get(s, r), six)));
+        cells.extend(plan.outputs().iter().map(|&r| opt(get(s, r), six)));
         out.push_str(&row(&cells));
         if let (Some(b), false) = (base, s.name == "baseline") {
             let mut cells = vec![format!("{} vs baseline", s.name)];
             cells.extend(
-                plan.responses
+                plan.outputs()
                     .iter()
                     .map(|&r| match (get(b, r), get(s, r)) {
                         (Some(b), Some(v)) if b != 0.0 => {
@@ -298,7 +298,6 @@ pub fn markdown(
     strategies: &[Strategy],
     sweep: &Summary,
 ) -> String {
-    let names = response_names();
     let meta = &sweep.meta;
     let mut out = format!(
         "# {}: optimised shift strategies\n\n\
@@ -315,10 +314,10 @@ pub fn markdown(
             .map(|a| format!(", reduced by backward elimination at α = {a}"))
             .unwrap_or_default()
     );
-    let failed: Vec<&str> = fits
+    let failed: Vec<String> = fits
         .iter()
         .filter(|f| f.surface().is_none())
-        .map(|f| names[f.response].as_str())
+        .map(|f| column::name(f.response))
         .collect();
     if !failed.is_empty() {
         out.push_str(&format!(
@@ -394,12 +393,12 @@ pub fn markdown(
     ]));
     out.push_str(&row(&vec!["---".to_string(); 6]));
     for s in strategies {
-        for &r in &plan.responses {
+        for &r in &plan.outputs() {
             let (p, y) = (s.predicted(r), s.simulated(r));
             let (g, gp) = gap(p, y);
             out.push_str(&row(&[
                 s.name.clone(),
-                names[r].clone(),
+                column::name(r),
                 opt(p, six),
                 opt(y, six),
                 opt(g, six),
@@ -414,8 +413,7 @@ pub fn markdown(
 /// The Pareto CSV: point, epsilon, status, factors, both responses on the
 /// surfaces and simulated.
 pub fn pareto_csv(plan: &SweepPlan, r: [usize; 2], points: &[(Point, Option<Strategy>)]) -> String {
-    let names = response_names();
-    let (a, b) = (&names[r[0]], &names[r[1]]);
+    let (a, b) = (&column::name(r[0]), &column::name(r[1]));
     let mut out = format!(
         "point,epsilon,status,{},{a},{b},simulated_status,simulated.{a},simulated.{b}\n",
         plan.factor_names().join(",")

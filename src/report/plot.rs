@@ -734,3 +734,68 @@ pub fn log_log(
             .map_err(err)
     })
 }
+
+/// Empirical distribution functions, one step line per sample: F(x) = the
+/// share of the sample at or below x (the robust comparison's pictures).
+pub fn ecdf(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    samples: &[(String, Vec<f64>)],
+) -> Result<(), PlotError> {
+    let all = || samples.iter().flat_map(|s| s.1.iter().copied());
+    let lo = all().fold(f64::INFINITY, f64::min);
+    let hi = all().fold(f64::NEG_INFINITY, f64::max);
+    let (x0, x1) = if lo.is_finite() && hi > lo {
+        let pad = 0.03 * (hi - lo);
+        (lo - pad, hi + pad)
+    } else if lo.is_finite() {
+        (lo - 0.5 * lo.abs().max(1.0), lo + 0.5 * lo.abs().max(1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    render(path, MAP_SIZE, |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, (FONT, 20))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, 0.0..1.0)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc("share of draws at or below")
+            .x_label_formatter(&tick)
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 14))
+            .draw()
+            .map_err(err)?;
+        for (k, (name, values)) in samples.iter().enumerate() {
+            let c = CATEGORY[k % CATEGORY.len()];
+            let mut v = values.clone();
+            v.sort_by(f64::total_cmp);
+            let n = v.len() as f64;
+            let mut pts = vec![(x0, 0.0)];
+            for (i, &x) in v.iter().enumerate() {
+                pts.push((x, i as f64 / n));
+                pts.push((x, (i + 1) as f64 / n));
+            }
+            pts.push((x1, 1.0));
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(err)?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font((FONT, 14))
+            .draw()
+            .map_err(err)
+    })
+}

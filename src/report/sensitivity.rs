@@ -6,7 +6,7 @@
 use serde_json::{Map, Value, json};
 
 use super::{fmt_float, sig};
-use crate::metrics::response_names;
+use crate::robust::column;
 use crate::sensitivity::Indices;
 use crate::sensitivity::study::ResponseIndices;
 use crate::sweep::SweepPlan;
@@ -21,7 +21,6 @@ fn indices_json(i: Option<&Indices>) -> Value {
 /// The simulated indices at the top of each factor's object, the surface's
 /// under `surface` (null without a surface).
 pub fn json(plan: &SweepPlan, results: &[ResponseIndices]) -> Value {
-    let names = response_names();
     let mut out = Map::new();
     for r in results {
         let mut factors = Map::new();
@@ -33,7 +32,7 @@ pub fn json(plan: &SweepPlan, results: &[ResponseIndices]) -> Value {
                 .map_or(Value::Null, |s| indices_json(Some(s)));
             factors.insert(f.name.clone(), v);
         }
-        out.insert(names[r.response].clone(), Value::Object(factors));
+        out.insert(column::name(r.response), Value::Object(factors));
     }
     Value::Object(out)
 }
@@ -45,7 +44,6 @@ fn with_ci(v: f64, ci: [f64; 2]) -> String {
 /// One block per response: each factor's S1 and ST with 95 % intervals,
 /// simulated and on the surface.
 pub fn table(plan: &SweepPlan, samples: usize, results: &[ResponseIndices]) -> String {
-    let names = response_names();
     let w = plan
         .factors
         .iter()
@@ -57,7 +55,8 @@ pub fn table(plan: &SweepPlan, samples: usize, results: &[ResponseIndices]) -> S
     for r in results {
         out.push_str(&format!(
             "{} ({} of {samples} samples complete)\n",
-            names[r.response], r.complete
+            column::name(r.response),
+            r.complete
         ));
         out.push_str(&format!(
             "  {:<w$}  {:<26}  {:<26}  {:<10}  {:<10}\n",
@@ -82,7 +81,6 @@ pub fn table(plan: &SweepPlan, samples: usize, results: &[ResponseIndices]) -> S
 /// `response,factor,source,S1,S1_lo,S1_hi,ST,ST_lo,ST_hi,complete`, one row
 /// per response, factor and source (simulated, surface).
 pub fn csv(plan: &SweepPlan, results: &[ResponseIndices]) -> String {
-    let names = response_names();
     let mut out = String::from("response,factor,source,S1,S1_lo,S1_hi,ST,ST_lo,ST_hi,complete\n");
     for r in results {
         for (f, fi) in plan.factors.iter().zip(&r.factors) {
@@ -94,7 +92,7 @@ pub fn csv(plan: &SweepPlan, results: &[ResponseIndices]) -> String {
                 });
                 out.push_str(&format!(
                     "{},{},{source},{},{}\n",
-                    names[r.response],
+                    column::name(r.response),
                     f.name,
                     cells.join(","),
                     r.complete

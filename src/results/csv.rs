@@ -19,9 +19,21 @@ pub fn header(factors: &[String], responses: &[usize]) -> String {
     cols.join(",")
 }
 
-/// One row (with its newline).
-pub fn row(run: usize, point: &[f64], outcome: &Outcome, responses: &[usize]) -> String {
+/// One row (with its newline): the run, the whole-number cells `ids` (a
+/// robust run's point and sample), the factor values `point`, the status and
+/// the outcome's values in the columns `responses`.
+pub fn row(
+    run: usize,
+    ids: &[usize],
+    point: &[f64],
+    outcome: &Outcome,
+    responses: &[usize],
+) -> String {
     let mut line = run.to_string();
+    for id in ids {
+        line.push(',');
+        line.push_str(&id.to_string());
+    }
     for &x in point {
         line.push(',');
         line.push_str(&fmt_float(x));
@@ -30,7 +42,7 @@ pub fn row(run: usize, point: &[f64], outcome: &Outcome, responses: &[usize]) ->
     line.push_str(outcome.status.name());
     for &i in responses {
         line.push(',');
-        if let Some(v) = outcome.responses[i] {
+        if let Some(v) = outcome.value(i) {
             line.push_str(&outcome.precision.format(v));
         }
     }

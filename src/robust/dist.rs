@@ -27,6 +27,10 @@ pub struct UncertainSpec {
     pub sigma: Option<f64>,
     #[serde(default)]
     pub mode: Option<f64>,
+    /// The drawn value multiplies the value drawn for this earlier
+    /// `[[uncertain]]` key (μ_s as μ_d times a ratio ≥ 1).
+    #[serde(default)]
+    pub times: Option<String>,
 }
 
 /// A validated distribution.
@@ -264,6 +268,7 @@ mod tests {
             median: None,
             sigma: None,
             mode: None,
+            times: None,
         }
     }
 

@@ -27,6 +27,15 @@ pub struct RobustSpec {
 pub struct Uncertain {
     pub key: String,
     pub dist: Distribution,
+    /// The earlier entry whose value the drawn one multiplies (`times`).
+    pub times: Option<usize>,
+}
+
+impl Uncertain {
+    /// The key's value at unit draw u, given the values of the earlier keys.
+    fn value(&self, u: f64, earlier: &[f64]) -> f64 {
+        self.dist.quantile(u) * self.times.map_or(1.0, |j| earlier[j])
+    }
 }
 
 /// A factor whose value every draw moves by N(0, sd²), clipped to its bounds.
@@ -71,7 +80,9 @@ pub enum RobustError {
     NothingUncertain,
     #[error("[robust]: `samples` = 0: at least 1")]
     NoSamples,
-    #[error("[robust]: statistic `{0}`: expected mean, sd, min, max or pNN (p05, p95)")]
+    #[error(
+        "[robust]: statistic `{0}`: expected mean, sd, min, max or pNN (p05, p95), each once (mean_se is always written)"
+    )]
     Statistic(String),
     #[error("[[uncertain]] {index}: {message}")]
     Entry { index: usize, message: String },
@@ -168,9 +179,19 @@ impl Robust {
                     index,
                     message: e.to_string(),
                 })?;
+            let times = match &u.times {
+                None => None,
+                Some(t) => Some(list.iter().position(|l| l.key == *t).ok_or_else(|| {
+                    RobustError::Entry {
+                        index,
+                        message: format!("times = `{t}`: not an earlier [[uncertain]] key"),
+                    }
+                })?),
+            };
             list.push(Uncertain {
                 key: u.key.clone(),
                 dist,
+                times,
             });
         }
         let names = spec
@@ -181,50 +202,97 @@ impl Robust {
             .into_iter()
             .map(|n| {
                 Statistic::parse(&n)
+                    .filter(|&s| s != Statistic::MeanSe)
                     .map(|s| (n.clone(), s))
                     .ok_or(RobustError::Statistic(n))
             })
-            .collect::<Result<Vec<_>, _>>()?;
-        let standard = Normal::new(0.0, 1.0).expect("the standard normal");
-        let d = list.len() + jitter.len();
-        let draws: Vec<Vec<f64>> = unit_draws(d, spec.samples, spec.seed)
-            .into_iter()
-            .map(|u| {
-                let values = list.iter().zip(&u).map(|(l, &p)| l.dist.quantile(p));
-                let offsets = jitter
-                    .iter()
-                    .zip(&u[list.len()..])
-                    .map(|(j, &p)| j.sd * standard.inverse_cdf(p));
-                values.chain(offsets).collect()
-            })
-            .collect();
-        let out = Robust {
+            .collect::<Result<Vec<(String, Statistic)>, _>>()?;
+        if let Some(twice) = statistics
+            .iter()
+            .enumerate()
+            .find(|(i, (_, s))| statistics[..*i].iter().any(|(_, t)| t == s))
+        {
+            return Err(RobustError::Statistic(twice.1.0.clone()));
+        }
+        let mut out = Robust {
             uncertain: list,
             jitter,
-            samples: spec.samples,
-            seed: spec.seed,
+            samples: 0,
+            seed: 0,
             statistics,
-            draws,
+            draws: Vec::new(),
         };
-        for draw in 0..out.samples {
+        out.redraw(spec.samples, spec.seed, base)?;
+        Ok(Some(out))
+    }
+
+    /// The same design with M = `samples` fresh draws from `seed` (each
+    /// validated on `base`), e.g. to check an optimum on draws it was not
+    /// chosen on.
+    pub fn redrawn(&self, samples: usize, seed: u32, base: &Params) -> Result<Robust, RobustError> {
+        let mut out = self.clone();
+        out.redraw(samples, seed, base)?;
+        Ok(out)
+    }
+
+    /// Draws M = `samples` points from `seed`: each scrambled Sobol' point's
+    /// coordinates through the uncertain keys' inverse CDFs (a `times` key
+    /// multiplied by its factor's value) and N(0, sd²) for the jitters; each
+    /// draw applied to `base` and validated (MODEL.md §1).
+    fn redraw(&mut self, samples: usize, seed: u32, base: &Params) -> Result<(), RobustError> {
+        let standard = Normal::new(0.0, 1.0).expect("the standard normal");
+        let k = self.uncertain.len();
+        let d = k + self.jitter.len();
+        self.draws = unit_draws(d, samples, seed)
+            .into_iter()
+            .map(|u| {
+                let mut v: Vec<f64> = Vec::with_capacity(d);
+                for (l, &p) in self.uncertain.iter().zip(&u) {
+                    let x = l.value(p, &v);
+                    v.push(x);
+                }
+                let offsets = self.jitter.iter().zip(&u[k..]);
+                v.extend(offsets.map(|(j, &p)| j.sd * standard.inverse_cdf(p)));
+                v
+            })
+            .collect();
+        self.samples = samples;
+        self.seed = seed;
+        for draw in 0..samples {
             let mut p = base.clone();
-            out.apply(draw, &mut p)
+            self.apply(draw, &mut p)
                 .and_then(|()| p.validate().map(|_| ()))
                 .map_err(|error| RobustError::Draw {
                     draw,
-                    values: out.describe(draw),
+                    values: self.describe(draw),
                     error,
                 })?;
         }
-        Ok(Some(out))
+        Ok(())
+    }
+
+    /// The nominal model's uncertain values: every key at its median (a
+    /// `times` key at its median times its factor's nominal value).
+    pub fn nominal(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        for l in &self.uncertain {
+            let x = l.value(0.5, &v);
+            v.push(x);
+        }
+        v
+    }
+
+    /// Sets the uncertain keys of `p` to `values` (in `uncertain` order).
+    pub fn set(&self, values: &[f64], p: &mut Params) -> Result<(), ParamError> {
+        for (u, &x) in self.uncertain.iter().zip(values) {
+            p.set(&u.key, Value::Number(x))?;
+        }
+        Ok(())
     }
 
     /// Sets draw `draw`'s uncertain values in `p`.
     pub fn apply(&self, draw: usize, p: &mut Params) -> Result<(), ParamError> {
-        for (u, &x) in self.uncertain.iter().zip(&self.draws[draw]) {
-            p.set(&u.key, Value::Number(x))?;
-        }
-        Ok(())
+        self.set(self.values(draw), p)
     }
 
     /// A design point moved by draw `draw`'s jitter, each factor clipped to

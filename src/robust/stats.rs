@@ -12,19 +12,64 @@ pub enum Statistic {
     Quantile(f64),
     Max,
     Min,
+    /// s/√n, the Monte Carlo standard error of the mean: always written
+    /// beside the listed statistics, never listed.
+    MeanSe,
 }
 
 /// The statistics written when the file names none.
 pub const DEFAULT: [&str; 6] = ["mean", "sd", "p05", "p50", "p95", "max"];
 
+/// How many statistics a column can name: mean, sd, min, max, mean_se and
+/// the 101 percentiles p00…p100 ([`Statistic::slot`]).
+pub const SLOTS: usize = 106;
+
 impl Statistic {
-    /// `mean`, `sd`, `max`, `min` or `pNN` (NN = 00…100, a percentage).
+    /// The statistic's place among the [`SLOTS`].
+    pub fn slot(self) -> usize {
+        match self {
+            Statistic::Mean => 0,
+            Statistic::Sd => 1,
+            Statistic::Min => 2,
+            Statistic::Max => 3,
+            Statistic::MeanSe => 4,
+            Statistic::Quantile(p) => 5 + (p * 100.0).round() as usize,
+        }
+    }
+
+    /// The statistic in place `slot` (< [`SLOTS`]).
+    pub fn of_slot(slot: usize) -> Statistic {
+        match slot {
+            0 => Statistic::Mean,
+            1 => Statistic::Sd,
+            2 => Statistic::Min,
+            3 => Statistic::Max,
+            4 => Statistic::MeanSe,
+            s => Statistic::Quantile((s - 5) as f64 / 100.0),
+        }
+    }
+
+    /// The name [`Statistic::parse`] reads (`mean_se` included).
+    pub fn name(self) -> String {
+        match self {
+            Statistic::Mean => "mean".into(),
+            Statistic::Sd => "sd".into(),
+            Statistic::Min => "min".into(),
+            Statistic::Max => "max".into(),
+            Statistic::MeanSe => "mean_se".into(),
+            Statistic::Quantile(p) => format!("p{:02}", (p * 100.0).round() as usize),
+        }
+    }
+
+    /// `mean`, `sd`, `max`, `min`, `mean_se` or `pNN` (NN = 00…100, a
+    /// percentage).
     pub fn parse(name: &str) -> Option<Statistic> {
         match name {
             "mean" => Some(Statistic::Mean),
             "sd" => Some(Statistic::Sd),
             "max" => Some(Statistic::Max),
             "min" => Some(Statistic::Min),
+            "mean_se" => Some(Statistic::MeanSe),
             _ => {
                 let digits = name.strip_prefix('p')?;
                 let pct: u32 = (digits.len() == 2 || digits == "100")
@@ -43,6 +88,7 @@ impl Statistic {
             Statistic::Quantile(p) => Some(quantile(x, p)),
             Statistic::Max => x.last().copied(),
             Statistic::Min => x.first().copied(),
+            Statistic::MeanSe => mean_se(x),
         }
     }
 }
@@ -87,6 +133,11 @@ mod tests {
         assert_eq!(Statistic::parse("p101"), None);
         assert_eq!(Statistic::parse("median"), None);
         assert!(DEFAULT.iter().all(|n| Statistic::parse(n).is_some()));
+        for slot in 0..SLOTS {
+            let s = Statistic::of_slot(slot);
+            assert_eq!(s.slot(), slot);
+            assert_eq!(Statistic::parse(&s.name()), Some(s), "{}", s.name());
+        }
     }
 
     /// numpy: np.quantile([1, 2, 4, 8, 16], [0.05, 0.5, 0.95, 0.3]) =

@@ -4,13 +4,11 @@
 //! response's statistics over the ok draws with the Monte Carlo standard
 //! error of their mean.
 
-use std::fmt::Write;
-
+use super::column;
 use super::draws::Robust;
-use super::stats::mean_se;
-use crate::metrics::Status;
-use crate::results::Table;
-use crate::results::csv::fmt_float;
+use super::stats::Statistic;
+use crate::metrics::{Outcome, Precision, Status};
+use crate::results::{Table, csv};
 
 /// Failures in priority order, for a tie between equally frequent ones
 /// (MODEL.md §10's order).
@@ -21,20 +19,70 @@ const FAILURES: [Status; 4] = [
     Status::NoEngage,
 ];
 
-/// The header: `run,<factors>,status,ok_fraction`, then per response every
-/// statistic `<response>.<statistic>` and `<response>.mean_se`.
-pub fn header(factors: &[String], responses: &[String], robust: &Robust) -> String {
+/// The per-point columns of a robust sweep recording `responses` (catalogue
+/// indices): `ok_fraction`, then per response every statistic and `mean_se`
+/// (indices of [`column`]).
+pub fn columns(responses: &[usize], robust: &Robust) -> Vec<usize> {
+    let mut out = vec![column::ok_fraction()];
+    for &r in responses {
+        out.extend(robust.statistics.iter().map(|&(_, s)| column::stat(r, s)));
+        out.push(column::stat(r, Statistic::MeanSe));
+    }
+    out
+}
+
+/// The header: `run,<factors>,status`, then the [`columns`].
+pub fn header(factors: &[String], columns: &[usize]) -> String {
     let mut cols = vec!["run".to_string()];
     cols.extend(factors.iter().cloned());
     cols.push("status".into());
-    cols.push("ok_fraction".into());
-    for r in responses {
-        for (name, _) in &robust.statistics {
-            cols.push(format!("{r}.{name}"));
-        }
-        cols.push(format!("{r}.mean_se"));
-    }
+    cols.extend(columns.iter().map(|&k| column::name(k)));
     cols.join(",")
+}
+
+/// One design point from its draws: `status[i]` of draw i and `values[j][i]`
+/// of recorded response `responses[j]` (as the samples file holds them).
+/// The status is `ok` when every draw is, else the most frequent failure;
+/// `responses` of the result are indexed by [`column`] and hold the
+/// `ok_fraction` and the [`columns`]' statistics over the ok draws.
+pub fn point(
+    status: &[Status],
+    values: &[Vec<Option<f64>>],
+    responses: &[usize],
+    robust: &Robust,
+) -> Outcome {
+    let m = status.len();
+    let ok: Vec<usize> = (0..m).filter(|&i| status[i] == Status::Ok).collect();
+    let point_status = if ok.len() == m {
+        Status::Ok
+    } else {
+        let count = |s: Status| status.iter().filter(|&&t| t == s).count();
+        FAILURES
+            .iter()
+            .copied()
+            .max_by_key(|&s| {
+                (
+                    count(s),
+                    std::cmp::Reverse(FAILURES.iter().position(|&f| f == s)),
+                )
+            })
+            .expect("four failures")
+    };
+    let mut out = vec![None; column::count()];
+    out[column::ok_fraction()] = Some(ok.len() as f64 / m as f64);
+    for (&r, v) in responses.iter().zip(values) {
+        let mut x: Vec<f64> = ok.iter().filter_map(|&i| v[i]).collect();
+        x.sort_by(f64::total_cmp);
+        let stats = robust.statistics.iter().map(|&(_, s)| s);
+        for s in stats.chain([Statistic::MeanSe]) {
+            out[column::stat(r, s)] = if x.is_empty() { None } else { s.of(&x) };
+        }
+    }
+    Outcome {
+        status: point_status,
+        responses: out,
+        precision: Precision::F64,
+    }
 }
 
 /// The per-point file (header and rows): `points` in design order, and the
@@ -42,52 +90,33 @@ pub fn header(factors: &[String], responses: &[String], robust: &Robust) -> Stri
 /// in run order, M rows per point.
 pub fn summarise(
     factors: &[String],
-    responses: &[String],
+    responses: &[usize],
     points: &[Vec<f64>],
     robust: &Robust,
     samples: &Table,
 ) -> String {
     let m = robust.samples;
     assert_eq!(samples.rows(), points.len() * m, "every run of the sweep");
-    let mut out = header(factors, responses, robust) + "\n";
+    let columns = columns(responses, robust);
+    let mut out = header(factors, &columns) + "\n";
     for (p, x) in points.iter().enumerate() {
         let rows = p * m..(p + 1) * m;
-        let ok: Vec<usize> = rows.clone().filter(|&i| samples.ok(i)).collect();
-        let status = if ok.len() == m {
-            Status::Ok.name()
-        } else {
-            let count = |s: Status| {
-                rows.clone()
-                    .filter(|&i| samples.status[i] == s.name())
-                    .count()
-            };
-            FAILURES
-                .iter()
-                .copied()
-                .max_by_key(|&s| {
-                    (
-                        count(s),
-                        std::cmp::Reverse(FAILURES.iter().position(|&f| f == s)),
-                    )
-                })
-                .expect("four failures")
-                .name()
-        };
-        let _ = write!(out, "{p}");
-        for v in x {
-            let _ = write!(out, ",{}", fmt_float(*v));
-        }
-        let _ = write!(out, ",{status},{}", fmt_float(ok.len() as f64 / m as f64));
-        for column in &samples.columns {
-            let mut v: Vec<f64> = ok.iter().filter_map(|&i| column[i]).collect();
-            v.sort_by(f64::total_cmp);
-            for (_, s) in &robust.statistics {
-                let cell = if v.is_empty() { None } else { s.of(&v) };
-                let _ = write!(out, ",{}", cell.map(fmt_float).unwrap_or_default());
-            }
-            let _ = write!(out, ",{}", mean_se(&v).map(fmt_float).unwrap_or_default());
-        }
-        out.push('\n');
+        let status: Vec<Status> = rows
+            .clone()
+            .map(|i| Status::parse(&samples.status[i]).unwrap_or(Status::NonFinite))
+            .collect();
+        let values: Vec<Vec<Option<f64>>> = samples
+            .columns
+            .iter()
+            .map(|c| c[rows.clone()].to_vec())
+            .collect();
+        out.push_str(&csv::row(
+            p,
+            &[],
+            x,
+            &point(&status, &values, responses, robust),
+            &columns,
+        ));
     }
     out
 }
@@ -141,9 +170,10 @@ mod tests {
             status: status.iter().map(|s| s.to_string()).collect(),
             columns: vec![values.iter().map(|&v| Some(v)).collect()],
         };
+        let lock = crate::metrics::response_index("up.lock_time").unwrap();
         let text = summarise(
             &["tha".into()],
-            &["up.lock_time".into()],
+            &[lock],
             &[vec![15.0], vec![16.0]],
             &r,
             &table,

@@ -74,24 +74,26 @@ pub fn analyse(
         return Err(StudyError::NotSaltelli);
     };
     let (d, n) = (saltelli.factors.len(), samples as usize);
-    if table.rows() != saltelli.runs() {
+    if table.rows() != saltelli.points.len() {
         return Err(StudyError::Rows {
             rows: table.rows(),
-            runs: saltelli.runs(),
+            runs: saltelli.points.len(),
         });
     }
     if let Some(row) = (0..table.rows()).find(|&r| table.row(r) != saltelli.points[r].as_slice()) {
         return Err(StudyError::Point { row });
     }
+    // A robust point's statistics are over its ok draws whatever its status.
+    let every_point = saltelli.robust.is_some();
     Ok(saltelli
-        .responses
-        .iter()
+        .outputs()
+        .into_iter()
         .zip(&table.columns)
-        .map(|(&r, column)| {
+        .map(|(r, column)| {
             let y: Vec<Option<f64>> = column
                 .iter()
                 .enumerate()
-                .map(|(i, v)| v.filter(|_| table.ok(i)))
+                .map(|(i, v)| v.filter(|_| every_point || table.ok(i)))
                 .collect();
             let (kept, used) = complete(&y, d, n);
             let simulated = (used >= 2).then(|| indices(&kept, d, used, RESAMPLES, BOOTSTRAP_SEED));

@@ -205,7 +205,7 @@ pub fn merge(job: &Job, r: &Resources) -> String {
 dir={dir}
 parts=()
 for k in $(seq 0 {last}); do parts+=("$dir/part-$k.csv"); done
-exec {bin} merge "${{parts[@]}}" --out {out}
+exec {bin} merge "${{parts[@]}}" --out {out} --spec "$dir/spec.toml"
 "#,
         dir = path(&dir),
         last = job.tasks - 1,

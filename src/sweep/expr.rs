@@ -15,6 +15,10 @@ pub enum ResponseError {
     Unknown(#[from] ParamError),
     #[error("`{0}` is not among the sweep's `responses` (add it there)")]
     NotRecorded(String),
+    #[error(
+        "`{0}` is one run's response; a robust sweep's objectives name its per-point columns: `{0}.p95`, `{0}.mean` (a statistic it writes) or `ok_fraction`"
+    )]
+    PerPoint(String),
 }
 
 /// A constraint that does not parse, or names what it cannot use.

@@ -1,6 +1,6 @@
 //! Sweeps: the sweep file (spec), designs, validation into a plan, running a
-//! plan through a backend with shards and resume, where a sharded sweep's
-//! parts stand, and merging them.
+//! plan through a backend with shards and resume, a robust sweep's per-point
+//! file, where a sharded sweep's parts stand, and merging them.
 
 pub mod design;
 pub mod expr;
@@ -9,6 +9,7 @@ pub mod merge;
 pub mod objective;
 pub mod parts;
 pub mod plan;
+pub mod points;
 pub mod run;
 pub mod shard;
 pub mod shipped;

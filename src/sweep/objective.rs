@@ -10,7 +10,8 @@ use thiserror::Error;
 
 use super::expr::{self, ExprError, Inequality, ResponseError};
 use super::spec::{DesireSpec, ObjectiveSpec, ScaledSpec};
-use crate::metrics::response_index;
+use crate::robust::column::{self, Column};
+use crate::robust::stats::Statistic;
 
 /// A bad `[[objective]]` table: names it and the entry.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -116,8 +117,9 @@ pub struct Objective {
 }
 
 impl Objective {
-    /// Validates one `[[objective]]` table; `recorded` are the catalogue
-    /// indices the sweep records (an objective can use only those).
+    /// Validates one `[[objective]]` table; `recorded` are the columns
+    /// ([`column`] indices) the sweep offers (an objective can use only
+    /// those: its recorded responses, or a robust sweep's per-point columns).
     pub fn resolve(
         spec: &ObjectiveSpec,
         factors: &[String],
@@ -128,9 +130,13 @@ impl Objective {
             problem,
         };
         let response = |name: &str| -> Result<usize, ResponseError> {
-            let i = response_index(name)?;
+            let i = column::index(name)?;
             if !recorded.contains(&i) {
-                return Err(ResponseError::NotRecorded(name.to_string()));
+                let per_point = recorded.contains(&column::ok_fraction());
+                return Err(match Column::of(i) {
+                    Column::Response(_) if per_point => ResponseError::PerPoint(name.to_string()),
+                    _ => ResponseError::NotRecorded(name.to_string()),
+                });
             }
             Ok(i)
         };
@@ -173,6 +179,69 @@ impl Objective {
             .collect::<Result<_, _>>()?;
         Ok(Objective {
             name: spec.name.clone(),
+            goal,
+            constraints,
+        })
+    }
+
+    /// The objective on one run of the nominal model, for a robust sweep's
+    /// objective: every statistic of a response becomes the response itself
+    /// (one run is its own mean, quantile, min and max) except the spreads
+    /// (sd, mean_se), whose terms drop out with those of `ok_fraction`, as do
+    /// the constraints on them (a nominal run is judged by its status).
+    /// None where no term is left.
+    pub fn nominal(&self) -> Option<Objective> {
+        let base = |k: usize| match Column::of(k) {
+            Column::Response(r) => Some(r),
+            Column::Stat {
+                response,
+                statistic,
+            } if !matches!(statistic, Statistic::Sd | Statistic::MeanSe) => Some(response),
+            _ => None,
+        };
+        let goal = match &self.goal {
+            Goal::Minimize(t) => Goal::Minimize(
+                t.iter()
+                    .filter_map(|t| {
+                        base(t.response).map(|response| Scaled {
+                            response,
+                            ..t.clone()
+                        })
+                    })
+                    .collect(),
+            ),
+            Goal::Desirability(t) => Goal::Desirability(
+                t.iter()
+                    .filter_map(|t| {
+                        base(t.response).map(|response| Desire {
+                            response,
+                            ..t.clone()
+                        })
+                    })
+                    .collect(),
+            ),
+        };
+        let empty = match &goal {
+            Goal::Minimize(t) => t.is_empty(),
+            Goal::Desirability(t) => t.is_empty(),
+        };
+        let constraints = self
+            .constraints
+            .iter()
+            .filter_map(|c| {
+                let responses: Option<Vec<(usize, f64)>> = c
+                    .responses
+                    .iter()
+                    .map(|&(k, a)| base(k).map(|r| (r, a)))
+                    .collect();
+                responses.map(|responses| Inequality {
+                    responses,
+                    ..c.clone()
+                })
+            })
+            .collect();
+        (!empty).then(|| Objective {
+            name: self.name.clone(),
             goal,
             constraints,
         })

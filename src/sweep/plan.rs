@@ -15,6 +15,7 @@ use super::spec::{Alpha, DesignSpec, FactorSpec, Levels, SweepSpec};
 use crate::metrics::{response_index, response_names};
 use crate::model::{Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
 use crate::robust::draws::{FactorInfo, Robust, RobustError};
+use crate::robust::{column, summary};
 
 /// A bad sweep file: names the file, and the entry in it.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -310,14 +311,6 @@ impl SweepPlan {
         if points.is_empty() {
             return Err(PlanError::NoRuns);
         }
-        let names: Vec<String> = factors.iter().map(|f| f.name.clone()).collect();
-        let mut objectives: Vec<Objective> = Vec::new();
-        for o in &spec.objective {
-            if objectives.iter().any(|p| p.name == o.name) {
-                return Err(PlanError::ObjectiveTwice(o.name.clone()));
-            }
-            objectives.push(Objective::resolve(o, &names, &responses)?);
-        }
         let baseline = spec
             .baseline
             .as_ref()
@@ -335,6 +328,18 @@ impl SweepPlan {
             })
             .collect();
         let robust = Robust::new(&spec.uncertain, spec.robust.as_ref(), &infos, &base)?;
+        let names: Vec<String> = factors.iter().map(|f| f.name.clone()).collect();
+        let columns = match &robust {
+            None => responses.clone(),
+            Some(r) => summary::columns(&responses, r),
+        };
+        let mut objectives: Vec<Objective> = Vec::new();
+        for o in &spec.objective {
+            if objectives.iter().any(|p| p.name == o.name) {
+                return Err(PlanError::ObjectiveTwice(o.name.clone()));
+            }
+            objectives.push(Objective::resolve(o, &names, &columns)?);
+        }
         let plan = SweepPlan {
             robust,
             name: spec.name.clone(),
@@ -398,16 +403,16 @@ impl SweepPlan {
         cols
     }
 
-    /// A run's values of [`SweepPlan::columns`].
-    pub fn row_values(&self, run: usize) -> Vec<f64> {
+    /// A run's values of [`SweepPlan::columns`]: the whole numbers (a
+    /// robust run's point and sample), then the rest.
+    pub fn row_values(&self, run: usize) -> (Vec<usize>, Vec<f64>) {
         match (self.locate(run), &self.robust) {
             ((p, Some(d)), Some(r)) => {
-                let mut v = vec![p as f64, d as f64];
-                v.extend(r.jittered(d, &self.points[p]));
+                let mut v = r.jittered(d, &self.points[p]);
                 v.extend_from_slice(r.values(d));
-                v
+                (vec![p, d], v)
             }
-            _ => self.points[run].clone(),
+            _ => (Vec::new(), self.points[run].clone()),
         }
     }
 
@@ -419,6 +424,21 @@ impl SweepPlan {
     /// The factors' names, in order (the results CSV's factor columns).
     pub fn factor_names(&self) -> Vec<String> {
         self.factors.iter().map(|f| f.name.clone()).collect()
+    }
+
+    /// What a downstream command can name as a response ([`column`]
+    /// indices): the recorded responses; in a robust sweep the columns of its
+    /// per-point file, `ok_fraction` and every response's statistics.
+    pub fn outputs(&self) -> Vec<usize> {
+        match &self.robust {
+            None => self.responses.clone(),
+            Some(r) => summary::columns(&self.responses, r),
+        }
+    }
+
+    /// The names of [`SweepPlan::outputs`].
+    pub fn output_names(&self) -> Vec<String> {
+        self.outputs().into_iter().map(column::name).collect()
     }
 
     /// The recorded responses' names, in order (its response columns).

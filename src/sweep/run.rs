@@ -13,12 +13,12 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use thiserror::Error;
 
-use super::SweepPlan;
 use super::shard::{Shard, shard_runs};
+use super::{SweepPlan, points};
 use crate::backend::Backend;
 use crate::metrics::Record;
 use crate::model::{Params, SCALAR_KEYS};
-use crate::results::{AtomicFile, csv as results, sidecar};
+use crate::results::{AtomicFile, TableError, csv as results, sidecar};
 
 /// How a sweep runs.
 #[derive(Clone, Debug, Default)]
@@ -42,6 +42,9 @@ pub enum RunError {
         #[source]
         source: std::io::Error,
     },
+    /// A robust sweep's samples file that cannot be read back.
+    #[error(transparent)]
+    Samples(#[from] TableError),
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
@@ -89,8 +92,27 @@ pub fn params_json(p: &Params) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-/// Runs the plan (or its shard) into `out`.
+/// Runs the plan (or its shard) into `out`. A robust sweep run whole writes
+/// its runs to `FILE.samples.csv` and its per-point file to `out`
+/// ([`super::points`]); a shard of one writes its runs to `out`, a part for
+/// `merge`.
 pub fn run(
+    plan: &SweepPlan,
+    backend: &dyn Backend,
+    opts: &Options,
+    out: &Path,
+) -> Result<Summary, RunError> {
+    if plan.robust.is_none() || opts.shard.is_some() {
+        return rows(plan, backend, opts, out);
+    }
+    let samples = points::samples_path(out);
+    let summary = rows(plan, backend, opts, &samples)?;
+    points::write(plan, &samples, &summary.meta, out)?;
+    Ok(summary)
+}
+
+/// Runs the plan (or its shard), one row per run, into `out`.
+fn rows(
     plan: &SweepPlan,
     backend: &dyn Backend,
     opts: &Options,
@@ -153,7 +175,8 @@ pub fn run(
         });
         let mut text = String::new();
         for (&r, o) in ids.iter().zip(&outcomes) {
-            text.push_str(&results::row(r, &plan.row_values(r), o, &plan.responses));
+            let (ids, values) = plan.row_values(r);
+            text.push_str(&results::row(r, &ids, &values, o, &plan.responses));
         }
         file.write_all(text.as_bytes()).map_err(io(&partial))?;
         file.sync_data().map_err(io(&partial))?;
@@ -177,6 +200,7 @@ pub fn run(
         "factors": plan.factors.iter().map(|f| json!({"name": f.name, "key": f.key, "low": f.low, "high": f.high})).collect::<Vec<_>>(),
         "model": params_json(p),
         "runs": plan.runs(),
+        "robust": plan.robust.is_some(),
         "rows": runs.len(),
         "shard": opts.shard.map(|s| s.to_string()),
         "backend": backend.name(),

@@ -39,14 +39,14 @@ fn runs_are_points_times_draws() {
     for d in 0..32 {
         let at = |p: usize| plan.row_values(p * 32 + d);
         for p in 0..4 {
-            let v = at(p);
-            assert_eq!((v[0], v[1]), (p as f64, d as f64));
-            assert_eq!(v[3].to_bits(), at(0)[3].to_bits());
-            assert!((15.0..=18.0).contains(&v[2]));
-            assert!((v[2] - plan.points[p][0]).abs() < 0.2);
+            let (ids, v) = at(p);
+            assert_eq!(ids, [p, d]);
+            assert_eq!(v[1].to_bits(), at(0).1[1].to_bits());
+            assert!((15.0..=18.0).contains(&v[0]));
+            assert!((v[0] - plan.points[p][0]).abs() < 0.2);
             let params = plan.params(p * 32 + d).unwrap();
-            assert_eq!(params.get("clutch.pressure_max"), Some(v[3]));
-            assert_eq!(params.get("schedule.up.fue2.start"), Some(v[2]));
+            assert_eq!(params.get("clutch.pressure_max"), Some(v[1]));
+            assert_eq!(params.get("schedule.up.fue2.start"), Some(v[0]));
         }
     }
 }
@@ -111,7 +111,7 @@ fn a_robust_sweep_writes_samples_and_points() {
     assert!(lines[0].starts_with("run,tha,status,ok_fraction,up.engine_speed.overshoot.mean,"));
     for (p, line) in lines[1..].iter().enumerate() {
         let cells: Vec<&str> = line.split(',').collect();
-        let mine: Vec<&Vec<&str>> = rows.iter().filter(|r| r[1] == format!("{p}.0")).collect();
+        let mine: Vec<&Vec<&str>> = rows.iter().filter(|r| r[1] == p.to_string()).collect();
         let ok: Vec<f64> = mine
             .iter()
             .filter(|r| r[5] == "ok")
@@ -125,35 +125,196 @@ fn a_robust_sweep_writes_samples_and_points() {
             assert!((mean - want).abs() <= 1e-12 * want.abs(), "{line}");
         }
     }
+    // Two shards (each a part of the samples), merged with the sweep file:
+    // the same bytes as the whole sweep, both files.
+    let mut parts = Vec::new();
+    for k in 0..2 {
+        let part = dir.path().join(format!("part-{k}.csv"));
+        let o = shiftsweep(&[
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            part.to_str().unwrap(),
+            "--shard",
+            &format!("{k}/2"),
+            "--backend",
+            "cpu",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        parts.push(part.to_str().unwrap().to_string());
+    }
+    let merged = dir.path().join("merged.csv");
+    let mut args: Vec<&str> = vec!["merge"];
+    args.extend(parts.iter().map(String::as_str));
+    args.extend(["--out", merged.to_str().unwrap()]);
+    let o = shiftsweep(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--spec"), "{}", stderr(&o));
+    args.extend(["--spec", spec.to_str().unwrap()]);
+    let o = shiftsweep(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&merged).unwrap(), points);
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("merged.samples.csv")).unwrap(),
+        samples
+    );
+}
+
+/// A `times` entry: μ_s drawn as μ_d times a ratio ≥ 1 keeps μ_s ≥ μ_d in
+/// every draw even where μ_d's range passes the default μ_s; a `times`
+/// naming no earlier key is refused.
+#[test]
+fn a_ratio_keeps_the_static_friction_above_the_dynamic() {
+    let text = SWEEP.replace(
+        "[robust]",
+        "[[uncertain]]\nkey = \"clutch.mu_dynamic\"\ndist = \"uniform\"\nlow = 0.08\nhigh = 0.2\n\
+         [[uncertain]]\nkey = \"clutch.mu_static\"\ndist = \"uniform\"\nlow = 1.0\nhigh = 1.3\ntimes = \"clutch.mu_dynamic\"\n[robust]",
+    );
+    let plan = SweepPlan::parse(&text, "ratio.toml").unwrap();
+    for run in 0..plan.runs() {
+        let p = plan.params(run).unwrap();
+        let (d, s) = (
+            p.get("clutch.mu_dynamic").unwrap(),
+            p.get("clutch.mu_static").unwrap(),
+        );
+        assert!(
+            s >= d && s <= 1.3 * d + 1e-15,
+            "run {run}: mu_s {s}, mu_d {d}"
+        );
+    }
+    let e = SweepPlan::parse(
+        &text.replace(
+            "times = \"clutch.mu_dynamic\"",
+            "times = \"clutch.mu_dynamc\"",
+        ),
+        "ratio.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("times = `clutch.mu_dynamc`"), "{e}");
+}
+
+/// Objectives name the per-point columns; a robust sweep's objective on a
+/// raw response is refused with what to write instead.
+#[test]
+fn robust_objectives_name_statistics() {
+    let with = |objective: &str| {
+        SweepPlan::parse(
+            &format!("{SWEEP}\n[[objective]]\nname = \"o\"\n{objective}\n"),
+            "robust.toml",
+        )
+    };
+    let plan = with(
+        "minimize = [{ response = \"up.engine_speed.overshoot.p95\", scale = 1.0 }]\n\
+         constraints = [\"ok_fraction >= 0.99\"]",
+    )
+    .unwrap();
+    assert_eq!(plan.objectives[0].responses().len(), 2);
+    let e = with("minimize = [{ response = \"up.engine_speed.overshoot\", scale = 1.0 }]")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`up.engine_speed.overshoot.p95`"), "{e}");
+    let e = with("minimize = [{ response = \"up.engine_speed.overshoot.p99\", scale = 1.0 }]")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not among"), "{e}");
+}
+
+/// The shipped robust sweep (M cut to 12 to keep the test short) through
+/// `run`: the per-point surfaces, the robust optimum against the nominal one
+/// under fresh draws, robust.csv and report.md agreeing to their six
+/// digits, the ECDF pictures, and the robust optimum's p95 objective not
+/// worse than the nominal one's beyond their paired standard error.
+#[test]
+fn run_sets_the_robust_optimum_against_the_nominal() {
+    use crate::common::{shiftsweep, stderr};
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/robust-upshift.toml"),
+    )
+    .unwrap();
+    let spec = dir.path().join("robust-upshift.toml");
+    std::fs::write(&spec, shipped.replace("samples = 256", "samples = 12")).unwrap();
+    let out = dir.path().join("out");
     let o = shiftsweep(&[
-        "sweep",
+        "run",
         spec.to_str().unwrap(),
-        "--out",
-        dir.path().join("s.csv").to_str().unwrap(),
-        "--shard",
-        "0/2",
+        "--out-dir",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
         "--quiet",
     ]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--shard"));
-    // The commands that do not take a robust sweep yet say so.
-    for command in ["run", "optimize", "map", "sensitivity", "slurm"] {
-        let mut args = vec![command, spec.to_str().unwrap()];
-        let target = dir.path().join(format!("{command}.out"));
-        let t = target.to_str().unwrap();
-        match command {
-            "run" | "map" => args.extend(["--out-dir", t]),
-            "slurm" => args.extend(["--tasks", "2", "--out", t]),
-            "optimize" => args.extend(["--objective", "ha"]),
-            _ => args.extend(["--samples", "4", "--out", t]),
-        }
-        let o = shiftsweep(&args);
-        assert_eq!(o.status.code(), Some(2), "{command}: {}", stderr(&o));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("robust.csv")).unwrap();
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let cell = |strategy: &str, quantity: &str| -> (f64, Option<f64>) {
+        let line = csv
+            .lines()
+            .find(|l| l.starts_with(&format!("Ha,{strategy},{quantity},")))
+            .unwrap_or_else(|| panic!("no {strategy} {quantity} in\n{csv}"));
+        let c: Vec<&str> = line.split(',').collect();
+        (c[3].parse().unwrap(), c[4].parse().ok())
+    };
+    // report.md's table: every number is robust.csv's to six digits.
+    let six = |v: f64| shiftsweep::report::sig(v, 6);
+    let table: Vec<Vec<String>> = report
+        .lines()
+        .skip_while(|l| !l.starts_with("### Ha"))
+        .filter(|l| {
+            l.starts_with("| nominal") || l.starts_with("| robust") || l.starts_with("| saving")
+        })
+        .map(|l| l.split('|').map(|c| c.trim().to_string()).collect())
+        .collect();
+    assert_eq!(table.len(), 3, "{report}");
+    let columns = [
+        "up.engine_speed.overshoot.p95",
+        "up.rotor_speed.peak_rate.p95",
+        "up.friction_torque.overshoot.p95",
+        "ok_fraction",
+    ];
+    for (row, strategy) in table.iter().zip(["nominal", "robust", "saving"]) {
+        let (v, e) = cell(strategy, "value");
+        let pm = |v: f64, e: Option<f64>| match e {
+            Some(e) => format!("{} ± {}", six(v), six(e)),
+            None => six(v),
+        };
         assert!(
-            stderr(&o).contains("is robust"),
-            "{command}: {}",
-            stderr(&o)
+            row.contains(&pm(v, e)),
+            "{strategy}: {row:?} lacks {}",
+            pm(v, e)
         );
-        assert!(!target.exists(), "{command} wrote {}", target.display());
+        for c in columns {
+            if strategy == "saving" && c == "ok_fraction" {
+                continue;
+            }
+            let (v, e) = cell(strategy, c);
+            assert!(
+                row.contains(&pm(v, e)),
+                "{strategy} {c}: {row:?} lacks {}",
+                pm(v, e)
+            );
+        }
     }
+    // The robust optimum is not worse than the nominal one beyond the paired
+    // standard error (three of them: a one-sided 0.1 % test).
+    let (saving, se) = cell("saving", "value");
+    assert!(saving >= -3.0 * se.unwrap(), "saving {saving} ± {se:?}");
+    let (ok, _) = cell("robust", "ok_fraction");
+    assert!(ok >= 0.99, "robust ok_fraction {ok}");
+    for r in [
+        "up.engine_speed.overshoot",
+        "up.rotor_speed.peak_rate",
+        "up.friction_torque.overshoot",
+    ] {
+        let png = out.join(format!("plots/ecdf-Ha-{r}.png"));
+        assert!(png.is_file(), "{}", png.display());
+        assert!(
+            report.contains(&format!("plots/ecdf-Ha-{r}.png")),
+            "{report}"
+        );
+    }
+    assert!(out.join("nominal/results.csv").is_file());
+    assert!(out.join("results.samples.csv").is_file());
 }

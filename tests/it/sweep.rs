@@ -441,6 +441,10 @@ fn shipped_sweeps_are_valid() {
     assert_eq!(down.points[0], vec![48.0, 40.5, 42.0]);
     assert_eq!(names(&down), ["La", "Lb"]);
     assert_eq!(down.baseline, Some(vec![45.0, 42.0, 42.0]));
+    let robust = SweepPlan::load(&root.join("robust-upshift.toml")).unwrap();
+    assert_eq!(robust.points, up.points);
+    assert_eq!(robust.runs(), 17 * 256);
+    assert_eq!(names(&robust), ["Ha"]);
     for grid in ["upshift-grid.toml", "downshift-grid.toml"] {
         let g = SweepPlan::load(&root.join(grid)).unwrap();
         assert_eq!(g.runs(), 32 * 32 * 32, "{grid}");

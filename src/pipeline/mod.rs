@@ -1,7 +1,10 @@
 //! The seed's workflow end to end, and past it: sweep → fit every response →
 //! optimise every objective (on the surfaces, or on the simulator) → check
 //! each optimum and the baseline by simulation → report. The `optimize` and
-//! `run` commands are thin wrappers over this module.
+//! `run` commands are thin wrappers over this module. On a robust sweep,
+//! `run` adds the nominal optimum against the robust one ([`robust`]).
+
+pub mod robust;
 
 use std::path::{Path, PathBuf};
 
@@ -11,7 +14,7 @@ use crate::backend::Backend;
 use crate::integrate::{self, Method};
 use crate::map::lattice::{Lattice, LatticeError};
 use crate::map::{self, MapError};
-use crate::metrics::{Outcome, response_names};
+use crate::metrics::Outcome;
 use crate::model::Model;
 use crate::optimize::Solution;
 use crate::optimize::pareto;
@@ -23,21 +26,24 @@ use crate::report;
 use crate::report::figures::{self, Recording};
 use crate::report::plot::PlotError;
 use crate::results::{self, AtomicFile, Table, TableError};
+use crate::robust::column;
 use crate::rsm::data::{Data, DataError};
 use crate::sweep::objective::Objective;
 use crate::sweep::run::{self as sweep_run, RunError};
 use crate::sweep::spec::DesignKind;
 use crate::sweep::{Coding, SweepPlan};
 
-/// Fits every response the sweep records from its results CSV, with the
-/// sweep's `[fit]` model.
+/// Fits every output of the sweep ([`SweepPlan::outputs`]) from its results
+/// CSV, with the sweep's `[fit]` model. A robust sweep's per-point
+/// statistics are over the ok draws, so its points are fitted whatever
+/// their status (a point with no ok draw has empty cells, left out).
 pub fn fit_all(plan: &SweepPlan, data: &Path) -> Result<Vec<Fitted>, DataError> {
     let names = plan.factor_names();
-    let all = response_names();
-    plan.responses
-        .iter()
-        .map(|&r| {
-            let d = Data::from_csv(data, &names, &all[r], false)?;
+    let every_point = plan.robust.is_some();
+    plan.outputs()
+        .into_iter()
+        .map(|r| {
+            let d = Data::from_csv(data, &names, &column::name(r), every_point)?;
             Ok(Fitted::new(r, d, plan.fit.model, plan.fit.reduce))
         })
         .collect()
@@ -205,6 +211,9 @@ pub enum PipelineError {
     Grid { path: PathBuf, error: LatticeError },
     #[error(transparent)]
     Table(#[from] TableError),
+    /// The fresh draws of a robust study break the model (MODEL.md §1).
+    #[error("the robust study's fresh draws: {0}")]
+    Fresh(String),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -221,7 +230,7 @@ pub struct Written {
 }
 
 /// The error of an I/O step on `path`.
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PipelineError {
+pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PipelineError {
     let path = path.to_path_buf();
     move |source| PipelineError::Io { path, source }
 }
@@ -248,7 +257,7 @@ fn pictures(
             error,
         };
         let lattice = Lattice::of(plan).map_err(grid)?;
-        let table = Table::read(results, &plan.factor_names(), &plan.response_names())?;
+        let table = Table::read(results, &plan.factor_names(), &plan.output_names())?;
         let (fields, _) = lattice.fields(&table).map_err(grid)?;
         let fixed = map::mid_levels(plan, &lattice);
         map::grid_maps(plan, &lattice, &fields, &fixed, &maps_dir)?
@@ -328,7 +337,7 @@ pub fn run(
     write("fits.json", report::fit::fits_json(plan, &fits))?;
     write("anova.md", report::fit::anova_md(plan, &fits))?;
     let surfaces = Surfaces::of(&fits);
-    let sim = Simulator { plan, backend };
+    let sim = Simulator::new(plan, backend);
     let mut strategies: Vec<Strategy> = baseline(plan, &surfaces, &sim).into_iter().collect();
     for o in &plan.objectives {
         strategies.push(optimize(
@@ -368,6 +377,17 @@ pub fn run(
         },
         &maps.iter().filter(png).map(|p| (caption(p), relative(p))).collect::<Vec<_>>(),
     ));
+    if plan.robust.is_some() {
+        let study = robust::study(plan, backend, opts, &strategies, dir)?;
+        md.push_str(&report::robust::markdown(plan, &study));
+        md.push_str(&figures::markdown_section(
+            "Distributions under the fresh draws",
+            "Each objective's responses at its nominal and its robust optimum, over the fresh draws that ran ok.",
+            &study.files.iter().filter(png).map(|p| (caption(p), relative(p))).collect::<Vec<_>>(),
+        ));
+        write("robust.csv", report::robust::csv(plan, &study))?;
+        files.extend(study.files);
+    }
     files.extend(traces);
     files.extend(maps);
     let path = dir.join("report.md");

@@ -1,0 +1,56 @@
+//! What a robust sweep's comparison of its nominal and robust optima holds
+//! (`pipeline::robust` computes it, `report::robust` writes it): each
+//! strategy under FRESH·M fresh draws, its values with bootstrap standard
+//! errors, and the paired saving.
+
+use std::path::PathBuf;
+
+use crate::metrics::Outcome;
+
+/// Fresh draws per sweep draw.
+pub const FRESH: usize = 4;
+/// Bootstrap resamples of the fresh draws.
+pub const RESAMPLES: usize = 400;
+/// The bootstrap's generator seed.
+pub const BOOTSTRAP_SEED: u64 = 0x5eed;
+
+/// One strategy under the fresh draws.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    /// `nominal` or `robust`.
+    pub kind: &'static str,
+    pub x: Vec<f64>,
+    /// The point's column values over the fresh draws (None where a draw's
+    /// parameter set is invalid there).
+    pub point: Option<Outcome>,
+    /// The objective's value there and its bootstrap standard error.
+    pub value: Option<(f64, f64)>,
+    /// Per column the objective uses: (column, value, bootstrap SE).
+    pub columns: Vec<(usize, Option<f64>, Option<f64>)>,
+    /// Whether the point meets the objective's constraints.
+    pub feasible: Option<bool>,
+    /// The fresh draws' raw outcomes (for the pictures).
+    pub draws: Vec<Outcome>,
+}
+
+/// One objective's comparison.
+#[derive(Clone, Debug)]
+pub struct Comparison {
+    pub objective: String,
+    pub nominal: Checked,
+    pub robust: Checked,
+    /// Nominal minus robust, with the paired bootstrap SE: the objective's
+    /// value, then per column as in [`Checked::columns`].
+    pub saving: Option<(f64, f64)>,
+    pub savings: Vec<(usize, Option<(f64, f64)>)>,
+}
+
+/// The robust study: the fresh draws it was judged on and each objective's
+/// comparison.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub fresh: usize,
+    pub seed: u32,
+    pub comparisons: Vec<Comparison>,
+    pub files: Vec<PathBuf>,
+}

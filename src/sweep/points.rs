@@ -1,0 +1,76 @@
+//! A robust sweep's two files: every run (point × draw) in
+//! `FILE.samples.csv`, written and resumed like any results file, then
+//! `FILE.csv` with one row per design point (`robust::summary`) and its meta
+//! file: the samples' meta with the distributions, M, the seed and the draw
+//! method.
+
+use std::path::{Path, PathBuf};
+
+use super::SweepPlan;
+use super::run::RunError;
+use crate::results::{AtomicFile, Table, sidecar};
+use crate::robust::summary;
+
+/// `FILE.samples.csv` beside the per-point `FILE.csv`.
+pub fn samples_path(out: &Path) -> PathBuf {
+    out.with_extension("samples.csv")
+}
+
+/// Writes the per-point file `out` and its meta from the finished samples
+/// file `samples` (whose meta is `samples_meta`).
+pub fn write(
+    plan: &SweepPlan,
+    samples: &Path,
+    samples_meta: &serde_json::Value,
+    out: &Path,
+) -> Result<(), RunError> {
+    let robust = plan.robust.as_ref().expect("a robust sweep");
+    let table = Table::read(samples, &["point".to_string()], &plan.response_names())?;
+    if table.rows() != plan.runs() {
+        return Err(RunError::Resume {
+            path: samples.display().to_string(),
+            message: format!(
+                "{} rows, not the sweep's {} (is it a shard's part? merge the parts first)",
+                table.rows(),
+                plan.runs()
+            ),
+        });
+    }
+    let text = summary::summarise(
+        &plan.factor_names(),
+        &plan.responses,
+        &plan.points,
+        robust,
+        &table,
+    );
+    let mut meta = samples_meta.clone();
+    let extra = serde_json::json!({
+        "samples_file": samples.display().to_string(),
+        "points": plan.points.len(),
+        "rows": plan.points.len(),
+        "samples_per_point": robust.samples,
+        "seed": robust.seed,
+        "draws": "Owen-scrambled Sobol' points (sobol_burley), at the middle of their 2^-24 cells, through each inverse CDF; the same draws at every point",
+        "quantiles": "linear interpolation between order statistics (numpy's default, type 7)",
+        "statistics_over": "the ok draws of each point; ok_fraction is their share",
+        "uncertain": robust.uncertain.iter().map(|u| serde_json::json!({
+            "key": u.key,
+            "dist": format!("{:?}", u.dist),
+            "times": u.times.map(|j| robust.uncertain[j].key.clone()),
+        })).collect::<Vec<_>>(),
+        "jitter": robust.jitter.iter().map(|j| serde_json::json!({"factor": plan.factors[j.factor].name, "sd": j.sd})).collect::<Vec<_>>(),
+        "statistics": robust.statistics.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(),
+    });
+    if let (Some(m), serde_json::Value::Object(e)) = (meta.as_object_mut(), extra) {
+        m.extend(e);
+    }
+    let io = |path: &Path| {
+        let path = path.display().to_string();
+        move |source| RunError::Io { path, source }
+    };
+    AtomicFile::write(out, text.as_bytes()).map_err(io(out))?;
+    let mut bytes = serde_json::to_vec_pretty(&meta).expect("JSON values serialise");
+    bytes.push(b'\n');
+    let meta_path = sidecar(out, ".meta.json");
+    AtomicFile::write(&meta_path, &bytes).map_err(io(&meta_path))
+}
