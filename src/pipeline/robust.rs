@@ -133,7 +133,14 @@ pub fn study(
     let all: Vec<usize> = (0..m).collect();
     let mut comparisons = Vec::new();
     for (o, xn, xr) in pairs {
-        let used = o.responses();
+        // ok_fraction first (whether or not the objective names it), then
+        // every other column the objective uses.
+        let mut used = vec![column::ok_fraction()];
+        used.extend(
+            o.responses()
+                .into_iter()
+                .filter(|&k| k != column::ok_fraction()),
+        );
         let value = |p: &Outcome| simulator::unconstrained_cost(o, p).map(|c| o.value(c));
         let check = |kind, x: Vec<f64>, draws: Option<Vec<Outcome>>| {
             let draws = draws.unwrap_or_default();

@@ -21,8 +21,8 @@ fn six(v: Option<f64>) -> String {
 
 /// robust.csv: `objective,strategy,quantity,value,se`; strategy `nominal`,
 /// `robust` or `saving` (nominal − robust); quantity `value` (the
-/// objective), `ok_fraction`, a column's name, or a factor's (the point, no
-/// SE).
+/// objective), a column's name (`ok_fraction` first), or a factor's (the
+/// point, no SE).
 pub fn csv(plan: &SweepPlan, study: &Study) -> String {
     let mut out = String::from("objective,strategy,quantity,value,se\n");
     for c in &study.comparisons {
@@ -46,11 +46,6 @@ pub fn csv(plan: &SweepPlan, study: &Study) -> String {
                 full(v),
                 full(e)
             );
-            let ok = s
-                .point
-                .as_ref()
-                .and_then(|p| p.value(column::ok_fraction()));
-            let _ = writeln!(out, "{},{},ok_fraction,{},", c.objective, s.kind, full(ok));
             for &(k, v, e) in &s.columns {
                 let _ = writeln!(
                     out,
@@ -97,10 +92,6 @@ fn strategy_row(plan: &SweepPlan, s: &Checked) -> Vec<String> {
     let mut row = vec![s.kind.to_string()];
     row.extend(plan.assignments(&s.x, |_| true, |x| sig(x, 6)));
     row.push(pm(v, e));
-    row.push(six(s
-        .point
-        .as_ref()
-        .and_then(|p| p.value(column::ok_fraction()))));
     row.push(match s.feasible {
         Some(true) => "yes".into(),
         Some(false) => "no".into(),
@@ -127,7 +118,7 @@ pub fn markdown(plan: &SweepPlan, study: &Study) -> String {
         let _ = writeln!(out, "\n### {}\n", c.objective);
         let mut head = vec!["strategy".to_string()];
         head.extend(plan.factor_names());
-        head.extend(["value".into(), "ok_fraction".into(), "feasible".into()]);
+        head.extend(["value".into(), "feasible".into()]);
         head.extend(c.robust.columns.iter().map(|&(k, ..)| column::name(k)));
         out.push_str(&row(&head));
         out.push_str(&row(&vec!["---".to_string(); head.len()]));
@@ -136,7 +127,7 @@ pub fn markdown(plan: &SweepPlan, study: &Study) -> String {
         let mut saving = vec!["saving".to_string()];
         saving.extend(plan.factors.iter().map(|_| String::new()));
         let (v, e) = split(c.saving);
-        saving.extend([pm(v, e), String::new(), String::new()]);
+        saving.extend([pm(v, e), String::new()]);
         saving.extend(c.savings.iter().map(|&(_, d)| {
             let (v, e) = split(d);
             pm(v, e)

@@ -25,7 +25,8 @@ pub struct Checked {
     pub point: Option<Outcome>,
     /// The objective's value there and its bootstrap standard error.
     pub value: Option<(f64, f64)>,
-    /// Per column the objective uses: (column, value, bootstrap SE).
+    /// `ok_fraction`, then every other column the objective uses: (column,
+    /// value, bootstrap SE).
     pub columns: Vec<(usize, Option<f64>, Option<f64>)>,
     /// Whether the point meets the objective's constraints.
     pub feasible: Option<bool>,

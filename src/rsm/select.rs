@@ -53,6 +53,10 @@ pub fn sequential(data: &Data) -> Result<Vec<Sequential>, FitError> {
     let mut prev: Option<(f64, usize)> = None;
     for order in Order::FITTED {
         let terms = order.terms(d);
+        if prev.is_some_and(|(_, p)| p == terms.len()) {
+            // Adds no term (2FI of one factor is the linear model): no test.
+            continue;
+        }
         let fit = match Fit::new(data, &terms) {
             Ok(f) => f,
             Err(FitError::Aliased { .. } | FitError::TooFewRows { .. }) => {
@@ -124,5 +128,34 @@ pub fn backward(
             Some((_, j)) => removed.push(terms.remove(j)),
             None => return Ok((terms, removed)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::Coding;
+
+    /// One factor: 2FI adds no term to the linear model, so the table skips
+    /// it rather than testing zero degrees of freedom.
+    #[test]
+    fn an_order_that_adds_no_term_is_skipped() {
+        let x: Vec<f64> = (0..8).map(|i| i as f64).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|v| 1.0 + v + 0.3 * v * v + (v * 7.0).sin())
+            .collect();
+        let data = Data::new(
+            vec!["a".into()],
+            vec![Coding {
+                low: 0.0,
+                high: 7.0,
+            }],
+            x,
+            y,
+        );
+        let table = sequential(&data).unwrap();
+        assert!(table.iter().all(|r| r.order != Order::TwoFi), "{table:?}");
+        assert!(table.iter().any(|r| r.order == Order::Quadratic));
     }
 }

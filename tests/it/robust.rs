@@ -318,3 +318,151 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
     assert!(out.join("nominal/results.csv").is_file());
     assert!(out.join("results.samples.csv").is_file());
 }
+
+/// A robust sweep killed with SIGKILL mid-run resumes from its samples'
+/// partial file to the bytes of the uninterrupted sweep, both files.
+#[test]
+fn a_killed_robust_sweep_resumes_to_the_same_files() {
+    use crate::common::{shiftsweep, stderr};
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("robust.toml");
+    std::fs::write(&spec, SWEEP.replace("samples = 32", "samples = 64")).unwrap();
+    let spec = spec.to_str().unwrap();
+    let sweep = |out: &str, resume: bool| {
+        let mut args = vec!["sweep", spec, "--out", out, "--backend", "cpu", "--quiet"];
+        if resume {
+            args.push("--resume");
+        }
+        let o = shiftsweep(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let whole = dir.path().join("whole.csv");
+    sweep(whole.to_str().unwrap(), false);
+    let out = dir.path().join("killed.csv");
+    let partial = dir.path().join("killed.samples.csv.partial");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shiftsweep"))
+        .args(["sweep", spec, "--out", out.to_str().unwrap()])
+        .args(["--backend", "cpu", "--quiet", "--chunk", "8"])
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        let rows = std::fs::read_to_string(&partial)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if rows > 20 || start.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let rows = std::fs::read_to_string(&partial).unwrap().lines().count();
+    assert!(rows > 1 && rows < 1 + 4 * 64, "{rows} rows when killed");
+    assert!(!out.exists(), "a killed sweep leaves only its partial file");
+    sweep(out.to_str().unwrap(), true);
+    for (a, b) in [
+        ("whole.csv", "killed.csv"),
+        ("whole.samples.csv", "killed.samples.csv"),
+    ] {
+        assert_eq!(
+            std::fs::read(dir.path().join(a)).unwrap(),
+            std::fs::read(dir.path().join(b)).unwrap(),
+            "{a} and {b}"
+        );
+    }
+}
+
+/// `optimize` (on the surfaces and on the simulator), `map` and
+/// `sensitivity` take a robust sweep and its per-point columns.
+#[test]
+fn downstream_commands_take_a_robust_sweep() {
+    use crate::common::{shiftsweep, stderr};
+    let dir = tempfile::tempdir().unwrap();
+    let objective = "[[objective]]\nname = \"p95\"\nminimize = [{ response = \"up.engine_speed.overshoot.p95\", scale = 100.0 }]\nconstraints = [\"ok_fraction >= 0.5\"]\n";
+    let small = SWEEP.replace("samples = 32", "samples = 4");
+    let lhs = dir.path().join("lhs.toml");
+    std::fs::write(
+        &lhs,
+        format!("{small}{objective}").replace("samples = 4\nseed = 1", "samples = 8\nseed = 1"),
+    )
+    .unwrap();
+    let lhs = lhs.to_str().unwrap();
+    let data = dir.path().join("lhs.csv");
+    let data = data.to_str().unwrap();
+    let o = shiftsweep(&["sweep", lhs, "--out", data, "--backend", "cpu", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for on in ["surrogate", "simulator"] {
+        let o = shiftsweep(&[
+            "optimize",
+            lhs,
+            "--data",
+            data,
+            "--objective",
+            "p95",
+            "--on",
+            on,
+            "--backend",
+            "cpu",
+            "--max-runs",
+            "40",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{on}: {}", stderr(&o));
+        let json = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            json.contains("up.engine_speed.overshoot.p95"),
+            "{on}: {json}"
+        );
+    }
+    // A grid: its maps are of the per-point columns.
+    let grid = dir.path().join("grid.toml");
+    let grid_text = small
+        .replace("kind = \"lhs\"\nsamples = 4\nseed = 1", "kind = \"grid\"\nlevels = 3")
+        .replace(
+            "[design]",
+            "[[factor]]\nname = \"thb\"\nkey = \"schedule.up.hyd.start\"\nlow = 12.0\nhigh = 13.0\n\n[design]",
+        );
+    std::fs::write(&grid, &grid_text).unwrap();
+    let maps = dir.path().join("maps");
+    let o = shiftsweep(&[
+        "map",
+        grid.to_str().unwrap(),
+        "--out-dir",
+        maps.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let names: Vec<String> = std::fs::read_dir(&maps)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .any(|n| n.contains("up.engine_speed.overshoot.p95") && n.ends_with(".png")),
+        "{names:?}"
+    );
+    let indices = dir.path().join("indices.csv");
+    let o = shiftsweep(&[
+        "sensitivity",
+        grid.to_str().unwrap(),
+        "--samples",
+        "4",
+        "--out",
+        indices.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&indices).unwrap();
+    assert!(text.contains("up.engine_speed.overshoot.p95"), "{text}");
+}
