@@ -40,9 +40,22 @@ pub trait Element:
     /// (1e-3), so f64 does not (measured: its responses move by at most
     /// 2.1e-12, and it runs 45–60 % faster: 606–670 against 416 runs/s here).
     const COMPENSATED: bool;
+    /// Whether [`Element::mul_add`] fuses. Every `a.mul_add(b, c)` of the
+    /// step loop stands where it had a·b + c, in the same order, so unfused
+    /// it computes what it did before, bit for bit. In f32 it does: the AVX-512 f32
+    /// step has a fifth fewer instructions with FMA (1,061–1,139 against
+    /// 932–944 runs/s, `bench --backend cpu --runs 4096`, the 2-core
+    /// AVX-512 development machine), and one rounding instead of two only
+    /// shrinks its error. In f64 it does not: the f64 step spills more with
+    /// the three-operand FMA (557–673 runs/s against 689–694), and unfused its
+    /// arithmetic and bits stay as they were.
+    const FUSED: bool;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
+    /// self·a + b: with one rounding (IEEE 754 fusedMultiplyAdd) where
+    /// [`Element::FUSED`], else with two.
+    fn mul_add(self, a: Self, b: Self) -> Self;
     fn max(self, o: Self) -> Self;
     fn min(self, o: Self) -> Self;
     fn abs(self) -> Self;
@@ -60,11 +73,12 @@ pub trait Element:
 /// Each k! is exact in the type, so each coefficient is the correctly rounded
 /// 1/k! that the WGSL preludes write as literals.
 macro_rules! element_impl {
-    ($t:ident, $precision:ident, $compensated:expr, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
+    ($t:ident, $precision:ident, $compensated:expr, $fused:expr, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
         impl Element for $t {
             const PRECISION: crate::metrics::Precision = crate::metrics::Precision::$precision;
             const EPSILON: f64 = $t::EPSILON as f64;
             const COMPENSATED: bool = $compensated;
+            const FUSED: bool = $fused;
             #[inline(always)]
             fn from_f64(x: f64) -> Self {
                 x as $t
@@ -76,6 +90,14 @@ macro_rules! element_impl {
             #[inline(always)]
             fn sqrt(self) -> Self {
                 $t::sqrt(self)
+            }
+            #[inline(always)]
+            fn mul_add(self, a: Self, b: Self) -> Self {
+                if $fused {
+                    $t::mul_add(self, a, b)
+                } else {
+                    self * a + b
+                }
             }
             #[inline(always)]
             fn max(self, o: Self) -> Self {
@@ -129,6 +151,7 @@ element_impl!(
     f32,
     F32,
     true,
+    true,
     23,
     127,
     -87.0,
@@ -140,6 +163,7 @@ element_impl!(
 element_impl!(
     f64,
     F64,
+    false,
     false,
     52,
     1023,
@@ -199,6 +223,17 @@ impl<E: Element, const W: usize> Pack<E, W> {
     #[inline(always)]
     pub fn sqrt(self) -> Self {
         self.map(E::sqrt)
+    }
+    /// self·a + b in every lane ([`Element::mul_add`]); fused, it is a vector
+    /// FMA where the step loop is compiled for AVX-512 or AVX2+FMA and the
+    /// correctly rounded software fma elsewhere (the same bits either way).
+    #[inline(always)]
+    pub fn mul_add(self, a: Self, b: Self) -> Self {
+        let mut out = self.0;
+        for i in 0..W {
+            out[i] = E::mul_add(self.0[i], a.0[i], b.0[i]);
+        }
+        Pack(out)
     }
     #[inline(always)]
     pub fn exp(self) -> Self {

@@ -301,7 +301,9 @@ pub fn vector_isa() -> Isa {
 
 /// Runtime choice of the widest vector instructions the processor has: the same
 /// generic step loop compiled three times (AVX-512, AVX2+FMA, baseline). No
-/// floating-point contraction happens in any of them, so all three give the
+/// floating-point contraction happens in any of them; the products the loop
+/// writes as `mul_add` are fused in f32 in all three (a vector FMA, or the
+/// correctly rounded software fma in the baseline), so all three give the
 /// same bits.
 mod dispatch {
     use super::{Element, Grid, Group, Isa};
@@ -316,7 +318,9 @@ mod dispatch {
             {
                 return Isa::Avx512;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
                 return Isa::Avx2;
             }
         }
@@ -341,7 +345,7 @@ mod dispatch {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
     unsafe fn advance_avx512<E: Element, const W: usize>(
         g: &mut Group<E, W>,
         grid: &Grid,
@@ -352,7 +356,7 @@ mod dispatch {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,avx")]
+    #[target_feature(enable = "avx2,avx,fma")]
     unsafe fn advance_avx2<E: Element, const W: usize>(
         g: &mut Group<E, W>,
         grid: &Grid,
@@ -525,19 +529,25 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn planetary(&self, y: &[P<E, W>; ix::N], owc: P<E, W>) -> Planetary<E, W> {
         let c = &self.c;
         let zero = P::from_f64(0.0);
-        let t_in = c.k_in * y[ix::PHI_IN] + c.c_in * (y[ix::OMEGA_E] - y[ix::OMEGA_S]);
+        let t_in = c
+            .k_in
+            .mul_add(y[ix::PHI_IN], c.c_in * (y[ix::OMEGA_E] - y[ix::OMEGA_S]));
         let mast_in = y[ix::OMEGA_C] * c.inv_ip;
-        let t_m1 = c.k_m * y[ix::PHI1] + c.c_m * (mast_in - y[ix::OMEGA_M1]);
-        let t_m2 = c.k_m * y[ix::PHI2] + c.c_m * (mast_in - y[ix::OMEGA_M2]);
+        let t_m1 = c
+            .k_m
+            .mul_add(y[ix::PHI1], c.c_m * (mast_in - y[ix::OMEGA_M1]));
+        let t_m2 = c
+            .k_m
+            .mul_add(y[ix::PHI2], c.c_m * (mast_in - y[ix::OMEGA_M2]));
         let t_out = (t_m1 + t_m2) * c.inv_ip;
-        let omega_r1 = c.a1[0] * y[ix::OMEGA_S] + c.a1[1] * y[ix::OMEGA_C];
-        let omega_r2 = c.a2[0] * y[ix::OMEGA_S] + c.a2[1] * y[ix::OMEGA_C];
+        let omega_r1 = c.a1[0].mul_add(y[ix::OMEGA_S], c.a1[1] * y[ix::OMEGA_C]);
+        let omega_r2 = c.a2[0].mul_add(y[ix::OMEGA_S], c.a2[1] * y[ix::OMEGA_C]);
         let delta = y[ix::DELTA];
         // δ' = ω_R1 unless free; τ_o = −(k_o δ + k_o3 δ³) − c_o ω_R1 where
         // loaded (≥ 0 there: the regime ends where it reaches 0), else 0.
         let delta_rate = P::select(owc.eq(P::from_f64(OWC_FREE)), zero, omega_r1);
-        let spring = c.k_o * delta + c.k_o3 * delta * delta * delta;
-        let owc_raw = -spring - c.c_o * omega_r1;
+        let spring = (c.k_o3 * delta * delta).mul_add(delta, c.k_o * delta);
+        let owc_raw = (-c.c_o).mul_add(omega_r1, -spring);
         let tau_o = P::select(owc.eq(P::from_f64(OWC_LOADED)), owc_raw, zero);
         Planetary {
             t_in,
@@ -549,7 +559,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             delta_rate,
             owc_raw,
             tau_o,
-            q0: [t_in + c.a1[0] * tau_o, -t_out + c.a1[1] * tau_o],
+            q0: [c.a1[0].mul_add(tau_o, t_in), c.a1[1].mul_add(tau_o, -t_out)],
         }
     }
 
@@ -557,7 +567,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     #[inline(always)]
     fn lambda(&self, q0: &[P<E, W>; 2]) -> P<E, W> {
         let c = &self.c;
-        -(c.minv_a2[0] * q0[0] + c.minv_a2[1] * q0[1]) * c.inv_a2_minv_a2
+        -c.minv_a2[0].mul_add(q0[0], c.minv_a2[1] * q0[1]) * c.inv_a2_minv_a2
     }
 
     /// §3: thrust and torque of one rotor at pitch θ and speed ω. u solves
@@ -566,12 +576,12 @@ impl<E: Element, const W: usize> Group<E, W> {
     #[inline(always)]
     fn rotor(&self, theta: P<E, W>, om: P<E, W>) -> (P<E, W>, P<E, W>) {
         let c = &self.c;
-        let b = c.k_r2_half * om - c.aero_a_vc;
+        let b = c.k_r2_half.mul_add(om, -c.aero_a_vc);
         let minus_c = c.k_r3_third * theta * om * om;
-        let disc = (b * b + c.aero_4a * minus_c).max(P::from_f64(0.0));
-        let inflow = (-b + disc.sqrt()) * c.aero_inv_2a;
-        let thrust = minus_c - c.k_r2_half * inflow * om;
-        let torque = c.k_r3_third * theta * inflow * om - c.k_r2_half * inflow * inflow
+        let disc = b.mul_add(b, c.aero_4a * minus_c).max(P::from_f64(0.0));
+        let inflow = (disc.sqrt() - b) * c.aero_inv_2a;
+        let thrust = (-c.k_r2_half * inflow).mul_add(om, minus_c);
+        let torque = (c.k_r3_third * theta * inflow).mul_add(om, -(c.k_r2_half * inflow * inflow))
             + c.kd_r4_quarter * om * om;
         (thrust, torque)
     }
@@ -590,7 +600,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let zero = P::from_f64(0.0);
         // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
-        let shape = (c.p1 + c.p2 * w - c.p3 * w * w).max(zero);
+        let shape = (c.p2.mul_add(w, c.p1) - c.p3 * w * w).max(zero);
         let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
         let pl = self.planetary(y, r.owc);
         let engine_torque = y[ix::TE1] + y[ix::TE2];
@@ -602,16 +612,16 @@ impl<E: Element, const W: usize> Group<E, W> {
         let lambda = self.lambda(&pl.q0);
         let tau_f = P::select(mode.eq(zero), lambda, -c.mu_d * u.normal * mode);
         // (ω_S', ω_C') = M⁻¹(Q0 + a2·τ_f).
-        let g0 = pl.q0[0] + c.a2[0] * tau_f;
-        let g1 = pl.q0[1] + c.a2[1] * tau_f;
+        let g0 = c.a2[0].mul_add(tau_f, pl.q0[0]);
+        let g1 = c.a2[1].mul_add(tau_f, pl.q0[1]);
 
         let mut d = [zero; ix::N];
-        d[ix::TE1] = (u.fuel1 * full - y[ix::TE1]) * c.inv_lag;
-        d[ix::TE2] = (u.fuel2 * full - y[ix::TE2]) * c.inv_lag;
+        d[ix::TE1] = u.fuel1.mul_add(full, -y[ix::TE1]) * c.inv_lag;
+        d[ix::TE2] = u.fuel2.mul_add(full, -y[ix::TE2]) * c.inv_lag;
         d[ix::OMEGA_E] = (engine_torque - pl.t_in) * c.inv_je;
         d[ix::PHI_IN] = y[ix::OMEGA_E] - y[ix::OMEGA_S];
-        d[ix::OMEGA_S] = c.minv[0] * g0 + c.minv[1] * g1;
-        d[ix::OMEGA_C] = c.minv[1] * g0 + c.minv[2] * g1;
+        d[ix::OMEGA_S] = c.minv[0].mul_add(g0, c.minv[1] * g1);
+        d[ix::OMEGA_C] = c.minv[1].mul_add(g0, c.minv[2] * g1);
         d[ix::DELTA] = pl.delta_rate;
         d[ix::PHI1] = pl.mast_in - y[ix::OMEGA_M1];
         d[ix::PHI2] = pl.mast_in - y[ix::OMEGA_M2];
@@ -735,11 +745,11 @@ impl<E: Element, const W: usize> Group<E, W> {
         let mut cn = *carry;
         if !E::COMPENSATED {
             seq!(i in 0..11 {
-                yn[i] = y[i] + sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]);
+                yn[i] = sixth.mul_add(two.mul_add(f2[i] + f3[i], f1[i]) + f4[i], y[i]);
             });
         } else {
             seq!(i in 0..11 {
-                let inc = sixth * (f1[i] + two * (f2[i] + f3[i]) + f4[i]) + cn[i];
+                let inc = sixth.mul_add(two.mul_add(f2[i] + f3[i], f1[i]) + f4[i], cn[i]);
                 yn[i] = y[i] + inc;
                 cn[i] = inc - (yn[i] - y[i]);
             });
@@ -1271,7 +1281,7 @@ fn axpy<E: Element, const W: usize>(
 ) -> [P<E, W>; ix::N] {
     let mut out = *y;
     seq!(i in 0..11 {
-        out[i] = y[i] + s * f[i];
+        out[i] = s.mul_add(f[i], y[i]);
     });
     out
 }
