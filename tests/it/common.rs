@@ -1,7 +1,9 @@
-//! What the command-line tests share: running the binary and reading its
-//! error stream.
+//! What the command-line tests share: running the binary, reading its
+//! error stream, and killing a sweep mid-run.
 
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
 
 pub fn shiftsweep(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_shiftsweep"))
@@ -26,4 +28,21 @@ pub fn require_gpu() -> bool {
 pub fn skip_gpu(why: &str) {
     assert!(!require_gpu(), "SHIFTSWEEP_REQUIRE_GPU=1, but {why}");
     eprintln!("skipped: {why}");
+}
+
+/// Waits until the partial file `partial` holds more than `rows` lines (a
+/// minute at most), then kills `child` with SIGKILL and reaps it.
+pub fn kill_after_rows(child: &mut Child, partial: &Path, rows: usize) {
+    let start = Instant::now();
+    loop {
+        let written = std::fs::read_to_string(partial)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if written > rows || start.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
 }

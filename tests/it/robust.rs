@@ -325,7 +325,6 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
 fn a_killed_robust_sweep_resumes_to_the_same_files() {
     use crate::common::{shiftsweep, stderr};
     use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
     let dir = tempfile::tempdir().unwrap();
     let spec = dir.path().join("robust.toml");
     std::fs::write(&spec, SWEEP.replace("samples = 32", "samples = 64")).unwrap();
@@ -350,18 +349,7 @@ fn a_killed_robust_sweep_resumes_to_the_same_files() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    loop {
-        let rows = std::fs::read_to_string(&partial)
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if rows > 20 || start.elapsed() > Duration::from_secs(60) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    crate::common::kill_after_rows(&mut child, &partial, 20);
     let rows = std::fs::read_to_string(&partial).unwrap().lines().count();
     assert!(rows > 1 && rows < 1 + 4 * 64, "{rows} rows when killed");
     assert!(!out.exists(), "a killed sweep leaves only its partial file");

@@ -228,18 +228,7 @@ fn killed_sweep_resumes_to_the_same_file() {
     let partial = dir.path().join("killed.csv.partial");
     let mut child = spawn_sweep(&spec, &out, 8);
     // Wait until some chunks are on disk, then kill -9.
-    let start = Instant::now();
-    loop {
-        let rows = std::fs::read_to_string(&partial)
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if rows > 20 || start.elapsed() > Duration::from_secs(60) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    crate::common::kill_after_rows(&mut child, &partial, 20);
     assert!(!out.exists(), "a killed sweep leaves only its partial file");
     let rows_before = std::fs::read_to_string(&partial).unwrap().lines().count();
     assert!(
