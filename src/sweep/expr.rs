@@ -19,6 +19,8 @@ pub enum ResponseError {
         "`{0}` is one run's response; a robust sweep's objectives name its per-point columns: `{0}.p95`, `{0}.mean` (a statistic it writes) or `ok_fraction`"
     )]
     PerPoint(String),
+    #[error("`{name}`: the sweep does not write `{statistic}` (add it to [robust] statistics)")]
+    Unwritten { name: String, statistic: String },
 }
 
 /// A constraint that does not parse, or names what it cannot use.

@@ -135,6 +135,17 @@ impl Objective {
                 let per_point = recorded.contains(&column::ok_fraction());
                 return Err(match Column::of(i) {
                     Column::Response(_) if per_point => ResponseError::PerPoint(name.to_string()),
+                    Column::Stat {
+                        response,
+                        statistic,
+                    } if per_point
+                        && recorded.contains(&column::stat(response, Statistic::MeanSe)) =>
+                    {
+                        ResponseError::Unwritten {
+                            name: name.to_string(),
+                            statistic: statistic.name(),
+                        }
+                    }
                     _ => ResponseError::NotRecorded(name.to_string()),
                 });
             }

@@ -218,7 +218,11 @@ fn robust_objectives_name_statistics() {
     let e = with("minimize = [{ response = \"up.engine_speed.overshoot.p99\", scale = 1.0 }]")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("not among"), "{e}");
+    assert!(e.contains("add it to [robust] statistics"), "{e}");
+    let e = with("minimize = [{ response = \"up.lock_time.p95\", scale = 1.0 }]")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not among the sweep's `responses`"), "{e}");
 }
 
 /// The shipped robust sweep (M cut to 12 to keep the test short) through
