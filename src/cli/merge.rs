@@ -32,16 +32,21 @@ fn meta(path: &Path) -> Option<serde_json::Value> {
 pub fn run(args: &Args) -> Result<(), Failure> {
     out_file("--out", &args.out)?;
     let plan = args.spec.as_deref().map(SweepPlan::load).transpose()?;
-    let robust = args
-        .parts
-        .iter()
-        .find_map(|p| meta(p))
-        .is_some_and(|m| m["robust"] == true);
+    let first = args.parts.iter().find_map(|p| meta(p));
+    let robust = first.as_ref().is_some_and(|m| m["robust"] == true);
     let plan = match plan {
         Some(plan) if robust && plan.robust.is_none() => {
             return usage!(
                 "--spec: `{}` has no [robust] table, but the parts are a robust sweep's runs",
                 plan.name
+            );
+        }
+        // Checked before anything is written (merge checks that the parts
+        // share one hash).
+        Some(plan) if robust && first.is_some_and(|m| m["spec"]["hash"] != plan.hash.as_str()) => {
+            return usage!(
+                "--spec: `{}` is not the sweep file the parts ran (its hash differs: edited since?)",
+                args.spec.as_deref().unwrap_or(Path::new("")).display()
             );
         }
         Some(plan) => Some(plan),
@@ -68,12 +73,6 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         return Ok(());
     };
     let merged = meta(&runs_out).unwrap_or_default();
-    if merged["spec"]["hash"] != plan.hash.as_str() {
-        return usage!(
-            "--spec: `{}` is not the sweep file the parts ran (its hash differs: edited since?)",
-            args.spec.as_deref().unwrap_or(Path::new("")).display()
-        );
-    }
     points::write(&plan, &runs_out, &merged, &args.out)?;
     eprintln!(
         "{}: {} design points",

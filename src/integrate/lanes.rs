@@ -227,8 +227,14 @@ impl<E: Element, const W: usize> Pack<E, W> {
     /// self·a + b in every lane ([`Element::mul_add`]); fused, it is a vector
     /// FMA where the step loop is compiled for AVX-512 or AVX2+FMA and the
     /// correctly rounded software fma elsewhere (the same bits either way).
+    /// Unfused, it is the pack operators' `self * a + b`, which the
+    /// vectoriser handles as it did before `mul_add` existed (a loop over
+    /// three packs of it left scalar multiplies in the f64 step).
     #[inline(always)]
     pub fn mul_add(self, a: Self, b: Self) -> Self {
+        if !E::FUSED {
+            return self * a + b;
+        }
         let mut out = self.0;
         for i in 0..W {
             out[i] = E::mul_add(self.0[i], a.0[i], b.0[i]);

@@ -40,26 +40,26 @@ impl<'a> Simulator<'a> {
         let Some(robust) = self.draws else {
             return self.runs(points);
         };
-        let m = robust.samples;
-        let responses = &self.plan.responses;
-        self.samples(robust, points)
+        let all: Vec<usize> = (0..robust.samples).collect();
+        self.samples(points)
             .into_iter()
             .map(|draws| {
-                let draws = draws?;
-                let status: Vec<Status> = draws.iter().map(|o| o.status).collect();
-                let values: Vec<Vec<Option<f64>>> = responses
-                    .iter()
-                    .map(|&r| (0..m).map(|i| draws[i].value(r)).collect())
-                    .collect();
-                Some(summary::point(&status, &values, responses, robust))
+                Some(summary::of_draws(
+                    &draws?,
+                    &all,
+                    &self.plan.responses,
+                    robust,
+                ))
             })
             .collect()
     }
 
     /// Every draw's outcome at each point (values as the samples file holds
-    /// them), `robust`'s draws moving the point and setting the uncertain
-    /// keys; `None` where a draw's parameter set at the point is invalid.
-    pub fn samples(&self, robust: &Robust, points: &[Vec<f64>]) -> Vec<Option<Vec<Outcome>>> {
+    /// them), the simulator's draws moving the point and setting the
+    /// uncertain keys; `None` where a draw's parameter set at the point is
+    /// invalid. Only for a robust simulator (`draws` set).
+    pub fn samples(&self, points: &[Vec<f64>]) -> Vec<Option<Vec<Outcome>>> {
+        let robust = self.draws.expect("a robust simulator");
         let m = robust.samples;
         let model = |x: &[f64], d: usize| {
             let mut p = self.plan.params_at(&robust.jittered(d, x)).ok()?;

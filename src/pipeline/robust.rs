@@ -57,17 +57,6 @@ fn spread(v: &[f64]) -> Option<f64> {
     stats::sd(&v)
 }
 
-/// The point's outcome over the draws `idx` of `draws`.
-fn point_of(draws: &[Outcome], idx: &[usize], plan: &SweepPlan, robust: &Robust) -> Outcome {
-    let status: Vec<Status> = idx.iter().map(|&i| draws[i].status).collect();
-    let values: Vec<Vec<Option<f64>>> = plan
-        .responses
-        .iter()
-        .map(|&r| idx.iter().map(|&i| draws[i].value(r)).collect())
-        .collect();
-    summary::point(&status, &values, &plan.responses, robust)
-}
-
 /// The nominal and robust optimum of every objective that `run` found
 /// (`strategies`), re-simulated under fresh draws, with the pictures in
 /// `dir/plots`.
@@ -124,7 +113,7 @@ pub fn study(
         .iter()
         .flat_map(|(_, n, r)| [n.clone(), r.clone()])
         .collect();
-    let mut samples = sim.samples(&fresh, &xs).into_iter();
+    let mut samples = sim.samples(&xs).into_iter();
     let m = fresh.samples;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
     let resamples: Vec<Vec<usize>> = (0..RESAMPLES)
@@ -144,13 +133,14 @@ pub fn study(
         let value = |p: &Outcome| simulator::unconstrained_cost(o, p).map(|c| o.value(c));
         let check = |kind, x: Vec<f64>, draws: Option<Vec<Outcome>>| {
             let draws = draws.unwrap_or_default();
-            let point = (!draws.is_empty()).then(|| point_of(&draws, &all, plan, &fresh));
+            let point = (!draws.is_empty())
+                .then(|| summary::of_draws(&draws, &all, &plan.responses, &fresh));
             let boot: Vec<Outcome> = if draws.is_empty() {
                 Vec::new()
             } else {
                 resamples
                     .iter()
-                    .map(|idx| point_of(&draws, idx, plan, &fresh))
+                    .map(|idx| summary::of_draws(&draws, idx, &plan.responses, &fresh))
                     .collect()
             };
             let se = |f: &dyn Fn(&Outcome) -> Option<f64>| {

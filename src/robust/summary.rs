@@ -85,6 +85,17 @@ pub fn point(
     }
 }
 
+/// One design point from its draws' outcomes (the draws `idx` of `draws`):
+/// [`point`] over their statuses and the values of `responses`.
+pub fn of_draws(draws: &[Outcome], idx: &[usize], responses: &[usize], robust: &Robust) -> Outcome {
+    let status: Vec<Status> = idx.iter().map(|&i| draws[i].status).collect();
+    let values: Vec<Vec<Option<f64>>> = responses
+        .iter()
+        .map(|&r| idx.iter().map(|&i| draws[i].value(r)).collect())
+        .collect();
+    point(&status, &values, responses, robust)
+}
+
 /// The per-point file (header and rows): `points` in design order, and the
 /// samples (read with the factor column `point` and every recorded response)
 /// in run order, M rows per point.

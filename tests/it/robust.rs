@@ -151,6 +151,16 @@ fn a_robust_sweep_writes_samples_and_points() {
     let o = shiftsweep(&args);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--spec"), "{}", stderr(&o));
+    // A sweep file edited since the parts ran: refused, nothing written.
+    let edited = dir.path().join("edited.toml");
+    let text = std::fs::read_to_string(&spec).unwrap();
+    std::fs::write(&edited, format!("{text}\n# edited\n")).unwrap();
+    let mut refused = args.clone();
+    refused.extend(["--spec", edited.to_str().unwrap()]);
+    let o = shiftsweep(&refused);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("hash differs"), "{}", stderr(&o));
+    assert!(!dir.path().join("merged.samples.csv").exists());
     args.extend(["--spec", spec.to_str().unwrap()]);
     let o = shiftsweep(&args);
     assert!(o.status.success(), "{}", stderr(&o));
