@@ -5,7 +5,6 @@
 
 use rayon::prelude::*;
 
-use crate::integrate::lockstep::{LANES_F32, LANES_F64};
 use crate::integrate::{Precision, lockstep, reference};
 use crate::metrics::{Outcome, Record};
 use crate::model::Model;
@@ -43,13 +42,14 @@ pub struct CpuLockstep {
     pub precision: Precision,
 }
 
-fn run_lockstep<E: crate::integrate::lanes::Element, const W: usize>(
+fn run_lockstep(
     models: &[Model],
+    precision: Precision,
     record: &Record,
     progress: &dyn Fn(f64),
 ) -> Vec<Outcome> {
-    let mut batch = lockstep::Lockstep::<E, W>::recording(models, *record)
-        .expect("a plan's runs share the grid");
+    let mut batch =
+        lockstep::batch(models, precision, *record).expect("a plan's runs share the grid");
     loop {
         let (done, total) = batch.progress();
         progress(done as f64 / total as f64);
@@ -68,10 +68,11 @@ impl Backend for CpuLockstep {
 
     fn adapter(&self) -> String {
         format!(
-            "{} ({} threads, {})",
+            "{} ({} threads, {}, {} lanes)",
             cpu_name(),
             rayon::current_num_threads(),
-            lockstep::vector_isa().name()
+            lockstep::vector_isa().name(),
+            lockstep::vector_isa().lanes(self.precision)
         )
     }
 
@@ -89,10 +90,7 @@ impl Backend for CpuLockstep {
         record: &Record,
         progress: &dyn Fn(f64),
     ) -> Vec<Outcome> {
-        match self.precision {
-            Precision::F32 => run_lockstep::<f32, LANES_F32>(models, record, progress),
-            Precision::F64 => run_lockstep::<f64, LANES_F64>(models, record, progress),
-        }
+        run_lockstep(models, self.precision, record, progress)
     }
 }
 

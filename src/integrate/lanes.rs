@@ -50,6 +50,22 @@ pub trait Element:
     /// the three-operand FMA (557–673 runs/s against 689–694), and unfused its
     /// arithmetic and bits stay as they were.
     const FUSED: bool;
+    /// The unsigned integer of the type's width: a mask lane is all ones
+    /// (true) or all zeros (false) in it, as a vector compare leaves it.
+    type Bits: Copy
+        + Default
+        + PartialEq
+        + Send
+        + Sync
+        + std::fmt::Debug
+        + BitAnd<Output = Self::Bits>
+        + BitOr<Output = Self::Bits>
+        + Not<Output = Self::Bits>
+        + 'static;
+    /// The all-ones lane.
+    const ONES: Self::Bits;
+    fn to_bits(self) -> Self::Bits;
+    fn from_bits(b: Self::Bits) -> Self;
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
@@ -73,12 +89,22 @@ pub trait Element:
 /// Each k! is exact in the type, so each coefficient is the correctly rounded
 /// 1/k! that the WGSL preludes write as literals.
 macro_rules! element_impl {
-    ($t:ident, $precision:ident, $compensated:expr, $fused:expr, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
+    ($t:ident, $bits:ident, $precision:ident, $compensated:expr, $fused:expr, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
         impl Element for $t {
             const PRECISION: crate::metrics::Precision = crate::metrics::Precision::$precision;
             const EPSILON: f64 = $t::EPSILON as f64;
             const COMPENSATED: bool = $compensated;
             const FUSED: bool = $fused;
+            type Bits = $bits;
+            const ONES: $bits = $bits::MAX;
+            #[inline(always)]
+            fn to_bits(self) -> $bits {
+                $t::to_bits(self)
+            }
+            #[inline(always)]
+            fn from_bits(b: $bits) -> Self {
+                $t::from_bits(b)
+            }
             #[inline(always)]
             fn from_f64(x: f64) -> Self {
                 x as $t
@@ -149,6 +175,7 @@ macro_rules! element_impl {
 
 element_impl!(
     f32,
+    u32,
     F32,
     true,
     true,
@@ -162,6 +189,7 @@ element_impl!(
 
 element_impl!(
     f64,
+    u64,
     F64,
     false,
     false,
@@ -177,9 +205,13 @@ element_impl!(
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pack<E, const W: usize>(pub [E; W]);
 
-/// W booleans, one per lane.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Mask<const W: usize>(pub [bool; W]);
+/// W booleans, one per lane, each all ones or all zeros in the width of E:
+/// the form a vector compare leaves in a register, so that compares, the
+/// logic between them and `select` stay vector instructions (a `[bool; W]`
+/// had LLVM move each lane through a byte: `vpextrb`, `vmaskmov`, scalar
+/// code around them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mask<E: Element, const W: usize>(pub [E::Bits; W]);
 
 impl<E: Element, const W: usize> Default for Pack<E, W> {
     fn default() -> Self {
@@ -213,10 +245,10 @@ impl<E: Element, const W: usize> Pack<E, W> {
         Pack(out)
     }
     #[inline(always)]
-    fn cmp(self, o: Self, f: impl Fn(E, E) -> bool) -> Mask<W> {
-        let mut out = [false; W];
+    fn cmp(self, o: Self, f: impl Fn(E, E) -> bool) -> Mask<E, W> {
+        let mut out = [E::Bits::default(); W];
         for i in 0..W {
-            out[i] = f(self.0[i], o.0[i]);
+            out[i] = Mask::<E, W>::lane_of(f(self.0[i], o.0[i]));
         }
         Mask(out)
     }
@@ -263,72 +295,85 @@ impl<E: Element, const W: usize> Pack<E, W> {
         self.max(lo).min(hi)
     }
     #[inline(always)]
-    pub fn lt(self, o: Self) -> Mask<W> {
+    pub fn lt(self, o: Self) -> Mask<E, W> {
         self.cmp(o, |a, b| a < b)
     }
     #[inline(always)]
-    pub fn le(self, o: Self) -> Mask<W> {
+    pub fn le(self, o: Self) -> Mask<E, W> {
         self.cmp(o, |a, b| a <= b)
     }
     #[inline(always)]
-    pub fn ge(self, o: Self) -> Mask<W> {
+    pub fn ge(self, o: Self) -> Mask<E, W> {
         self.cmp(o, |a, b| a >= b)
     }
     #[inline(always)]
-    pub fn gt(self, o: Self) -> Mask<W> {
+    pub fn gt(self, o: Self) -> Mask<E, W> {
         self.cmp(o, |a, b| a > b)
     }
     #[inline(always)]
-    pub fn eq(self, o: Self) -> Mask<W> {
+    pub fn eq(self, o: Self) -> Mask<E, W> {
         self.cmp(o, |a, b| a == b)
     }
     #[inline(always)]
-    pub fn ne(self, o: Self) -> Mask<W> {
+    pub fn ne(self, o: Self) -> Mask<E, W> {
         self.cmp(o, |a, b| a != b)
     }
     #[inline(always)]
-    pub fn is_finite(self) -> Mask<W> {
-        let mut out = [false; W];
+    pub fn is_finite(self) -> Mask<E, W> {
+        let mut out = [E::Bits::default(); W];
         for i in 0..W {
-            out[i] = self.0[i].is_finite();
+            out[i] = Mask::<E, W>::lane_of(self.0[i].is_finite());
         }
         Mask(out)
     }
-    /// WGSL's select(f, t, c): t where c, else f.
+    /// WGSL's select(f, t, c): t where c, else f, as the bitwise blend
+    /// (t & c) | (f & !c) (one vector blend).
     #[inline(always)]
-    pub fn select(c: Mask<W>, t: Self, f: Self) -> Self {
+    pub fn select(c: Mask<E, W>, t: Self, f: Self) -> Self {
         let mut out = f.0;
         for i in 0..W {
-            if c.0[i] {
-                out[i] = t.0[i];
-            }
+            let m = c.0[i];
+            out[i] = E::from_bits((t.0[i].to_bits() & m) | (f.0[i].to_bits() & !m));
         }
         Pack(out)
     }
 }
 
-impl<const W: usize> Mask<W> {
+impl<E: Element, const W: usize> Mask<E, W> {
+    /// The lane for `b`: all ones or all zeros.
+    #[inline(always)]
+    fn lane_of(b: bool) -> E::Bits {
+        if b { E::ONES } else { E::Bits::default() }
+    }
+
     #[inline(always)]
     pub fn splat(b: bool) -> Self {
-        Mask([b; W])
+        Mask([Self::lane_of(b); W])
+    }
+
+    /// Lane `i`'s boolean.
+    #[inline(always)]
+    pub fn lane(self, i: usize) -> bool {
+        self.0[i] != E::Bits::default()
     }
 
     /// Whether any lane is set: a group-wide branch (the one kind the
-    /// lockstep integrator takes, around its rare event passes).
+    /// lockstep integrator takes, around its rare event passes). An OR over
+    /// the lanes, which the vectoriser reduces without a branch per lane.
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.0.iter().any(|&b| b)
+        self.0.iter().fold(E::Bits::default(), |acc, &b| acc | b) != E::Bits::default()
     }
 
     /// Whether every lane is set: a group-wide branch.
     #[inline(always)]
     pub fn all(self) -> bool {
-        self.0.iter().all(|&b| b)
+        self.0.iter().fold(E::ONES, |acc, &b| acc & b) == E::ONES
     }
 
     /// Lane by lane `f(self, o)`.
     #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(bool, bool) -> bool) -> Self {
+    fn zip(self, o: Self, f: impl Fn(E::Bits, E::Bits) -> E::Bits) -> Self {
         let mut out = self.0;
         for (a, b) in out.iter_mut().zip(o.0) {
             *a = f(*a, b);
@@ -368,7 +413,7 @@ impl<E: Element, const W: usize> Neg for Pack<E, W> {
     }
 }
 
-impl<const W: usize> BitAnd for Mask<W> {
+impl<E: Element, const W: usize> BitAnd for Mask<E, W> {
     type Output = Self;
     #[inline(always)]
     fn bitand(self, o: Self) -> Self {
@@ -376,7 +421,7 @@ impl<const W: usize> BitAnd for Mask<W> {
     }
 }
 
-impl<const W: usize> BitOr for Mask<W> {
+impl<E: Element, const W: usize> BitOr for Mask<E, W> {
     type Output = Self;
     #[inline(always)]
     fn bitor(self, o: Self) -> Self {
@@ -384,7 +429,7 @@ impl<const W: usize> BitOr for Mask<W> {
     }
 }
 
-impl<const W: usize> Not for Mask<W> {
+impl<E: Element, const W: usize> Not for Mask<E, W> {
     type Output = Self;
     #[inline(always)]
     fn not(self) -> Self {
@@ -424,7 +469,8 @@ mod tests {
         let a = Pack::<f32, 4>([1.0, -2.0, 3.0, 0.0]);
         let z = Pack::splat(0.0);
         let m = a.lt(z);
-        assert_eq!(m, Mask([false, true, false, false]));
+        assert_eq!(m, Mask([0, u32::MAX, 0, 0]));
+        assert!(m.any() && !m.all() && m.lane(1) && !m.lane(0));
         assert_eq!(Pack::select(m, z, a), Pack([1.0, 0.0, 3.0, 0.0]));
         assert_eq!(a.max(z).0, [1.0, 0.0, 3.0, 0.0]);
     }

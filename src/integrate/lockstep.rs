@@ -68,7 +68,7 @@ struct Controls<E, const W: usize> {
 
 /// The in-run accumulators of §9 and §10 for one group.
 #[derive(Clone, Copy, Debug)]
-struct Accumulators<E, const W: usize> {
+struct Accumulators<E: Element, const W: usize> {
     first: [[Pack<E, W>; sig::N]; 2],
     last: [[Pack<E, W>; sig::N]; 2],
     max: [[Pack<E, W>; sig::N]; 2],
@@ -81,14 +81,14 @@ struct Accumulators<E, const W: usize> {
     events: [[Pack<E, W>; 4]; 2],
     event_frac: [[Pack<E, W>; 4]; 2],
     clutch_energy: [Pack<E, W>; 2],
-    non_finite: Mask<W>,
-    overspeed: Mask<W>,
+    non_finite: Mask<E, W>,
+    overspeed: Mask<E, W>,
     mode_at_up_end: Pack<E, W>,
     delta_at_down_end: Pack<E, W>,
 }
 
 #[derive(Clone, Copy, Debug)]
-struct Group<E, const W: usize> {
+struct Group<E: Element, const W: usize> {
     c: Consts<E, W>,
     s: State<E, W>,
     acc: Accumulators<E, W>,
@@ -155,18 +155,8 @@ const _: () = assert!(
     "the seq! loops below count to 11"
 );
 
-/// Lanes per group in f32: 16, one AVX-512 register of floats. With the
-/// located events' passes in the step and the controls evaluated in every
-/// step, LLVM scalarised much of the 16-lane step (196 runs/s against 497 for
-/// 8 lanes); since flat steps skip the controls it no longer does: 886 runs/s
-/// against 665 for 8 lanes (`bench --backend cpu --runs 4096`, dt = 1 ms, the
-/// 2-core AVX-512 development machine), bit for bit the same results.
-pub const LANES_F32: usize = 16;
-/// Lanes per group in f64: one AVX-512 register of 8 doubles.
-pub const LANES_F64: usize = 8;
-
 /// A batch of runs advanced together, in precision E with W lanes per group.
-pub struct Lockstep<E: Element, const W: usize> {
+struct Lockstep<E: Element, const W: usize> {
     groups: Vec<Group<E, W>>,
     runs: usize,
     grid: Grid,
@@ -177,7 +167,7 @@ pub struct Lockstep<E: Element, const W: usize> {
 impl<E: Element, const W: usize> Lockstep<E, W> {
     /// Sets every run at its initial state (MODEL.md §5), to keep what
     /// `record` names.
-    pub fn recording(models: &[Model], record: Record) -> Result<Self, GridMismatch> {
+    fn recording(models: &[Model], record: Record) -> Result<Self, GridMismatch> {
         let grid = Grid::of(models)?.recording(record);
         let groups = models
             .chunks(W)
@@ -194,14 +184,26 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
             k: 0,
         })
     }
+}
 
+/// A batch of runs on the lockstep integrator, advanced span by span: what
+/// [`batch`] returns, whatever its precision and lanes per group.
+pub trait Batch: Send {
     /// The steps taken so far and the number of steps of the whole span.
-    pub fn progress(&self) -> (usize, usize) {
+    fn progress(&self) -> (usize, usize);
+    /// Advances every run by up to `steps` steps (not past t_end), in
+    /// parallel over groups.
+    fn advance(&mut self, steps: usize);
+    /// Runs to t_end and reduces every run to its outcome, in run order.
+    fn finish(self: Box<Self>) -> Vec<Outcome>;
+}
+
+impl<E: Element, const W: usize> Batch for Lockstep<E, W> {
+    fn progress(&self) -> (usize, usize) {
         (self.k, self.grid.steps)
     }
 
-    /// Advances every run by up to `steps` steps (not past t_end), in parallel over groups.
-    pub fn advance(&mut self, steps: usize) {
+    fn advance(&mut self, steps: usize) {
         let (k0, k1) = (self.k, (self.k + steps).min(self.grid.steps));
         let grid = self.grid;
         self.groups
@@ -210,9 +212,9 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
         self.k = k1;
     }
 
-    /// Runs to t_end and reduces every run to its outcome, in run order.
-    pub fn finish(mut self) -> Vec<Outcome> {
-        self.advance(self.grid.steps - self.k);
+    fn finish(mut self: Box<Self>) -> Vec<Outcome> {
+        let rest = self.grid.steps - self.k;
+        self.advance(rest);
         let grid = self.grid;
         let mut out = Vec::with_capacity(self.runs);
         for g in &mut self.groups {
@@ -227,11 +229,30 @@ impl<E: Element, const W: usize> Lockstep<E, W> {
     }
 }
 
-/// Runs every model to t_end in one batch.
+/// Sets every run at its initial state (MODEL.md §5) in one batch, to keep
+/// what `record` names, in groups of [`Isa::lanes`] for the instruction set
+/// the integrator uses here ([`vector_isa`]): one vector register of the
+/// precision's values per pack.
 ///
 /// Not generic, so that callers outside this crate (tests, benches) link the
-/// instances compiled here instead of compiling the integrator again: f32 in
-/// groups of [`LANES_F32`], f64 in groups of [`LANES_F64`].
+/// instances compiled here instead of compiling the integrator again. Lanes
+/// are independent, so every width gives every run the same bits.
+pub fn batch(
+    models: &[Model],
+    precision: Precision,
+    record: Record,
+) -> Result<Box<dyn Batch>, GridMismatch> {
+    Ok(match (precision, vector_isa().lanes(precision)) {
+        (Precision::F32, 16) => Box::new(Lockstep::<f32, 16>::recording(models, record)?),
+        (Precision::F32, 8) => Box::new(Lockstep::<f32, 8>::recording(models, record)?),
+        (Precision::F32, _) => Box::new(Lockstep::<f32, 4>::recording(models, record)?),
+        (Precision::F64, 8) => Box::new(Lockstep::<f64, 8>::recording(models, record)?),
+        (Precision::F64, 4) => Box::new(Lockstep::<f64, 4>::recording(models, record)?),
+        (Precision::F64, _) => Box::new(Lockstep::<f64, 2>::recording(models, record)?),
+    })
+}
+
+/// Runs every model to t_end in one batch ([`batch`]).
 pub fn run(models: &[Model], precision: Precision) -> Result<Vec<Outcome>, GridMismatch> {
     run_recording(models, precision, Record::all())
 }
@@ -242,10 +263,7 @@ pub fn run_recording(
     precision: Precision,
     record: Record,
 ) -> Result<Vec<Outcome>, GridMismatch> {
-    Ok(match precision {
-        Precision::F32 => Lockstep::<f32, LANES_F32>::recording(models, record)?.finish(),
-        Precision::F64 => Lockstep::<f64, LANES_F64>::recording(models, record)?.finish(),
-    })
+    Ok(batch(models, precision, record)?.finish())
 }
 
 /// Runs one model alone (a one-lane group), calling `trace(k, signals)` at
@@ -292,24 +310,81 @@ impl Isa {
             Isa::Baseline => "baseline",
         }
     }
+
+    /// The instruction set `name` names ([`Isa::name`]).
+    pub fn parse(name: &str) -> Option<Isa> {
+        [Isa::Avx512, Isa::Avx2, Isa::Baseline]
+            .into_iter()
+            .find(|i| i.name() == name)
+    }
+
+    /// The width of its vector registers in bytes (16 for the baseline:
+    /// SSE2's, and NEON's on other processors).
+    pub fn register_bytes(self) -> usize {
+        match self {
+            Isa::Avx512 => 64,
+            Isa::Avx2 => 32,
+            Isa::Baseline => 16,
+        }
+    }
+
+    /// Lanes per group in `precision`: one vector register of its values
+    /// (AVX-512: 16 f32, 8 f64; AVX2: 8 and 4). Measured with `bench
+    /// --backend cpu --runs 4096` at dt = 1 ms: on the 2-core AVX-512 Xeon,
+    /// 886 runs/s in f32 in groups of 16 against 665 in groups of 8; on the
+    /// 2-core AVX2 EPYC, 951 against 687 in f32 (groups of 8 against 16,
+    /// where each pack took two registers and spilled) and 426 against 438
+    /// in f64 (4 against 8, even).
+    pub fn lanes(self, precision: Precision) -> usize {
+        let bytes = match precision {
+            Precision::F32 => 4,
+            Precision::F64 => 8,
+        };
+        self.register_bytes() / bytes
+    }
 }
 
-/// The vector instruction set the lockstep integrator uses on this processor.
+/// The environment variable that caps the instruction set the lockstep
+/// integrator uses (`avx512`, `avx2` or `baseline`), to compare them on one
+/// machine; one the processor lacks is not taken.
+pub const ISA_ENV: &str = "SHIFTSWEEP_ISA";
+
+/// The vector instruction set the lockstep integrator uses on this
+/// processor: the widest it has, no wider than [`ISA_ENV`] allows.
 pub fn vector_isa() -> Isa {
     dispatch::isa()
 }
 
 /// Runtime choice of the widest vector instructions the processor has: the same
-/// generic step loop compiled three times (AVX-512, AVX2+FMA, baseline). No
-/// floating-point contraction happens in any of them; the products the loop
-/// writes as `mul_add` are fused in f32 in all three (a vector FMA, or the
-/// correctly rounded software fma in the baseline), so all three give the
-/// same bits.
+/// generic step loop compiled for AVX-512, AVX2+FMA and the baseline, each at
+/// the lanes that fill its register ([`Isa::lanes`]). No floating-point
+/// contraction happens in any of them; the products the loop writes as
+/// `mul_add` are fused in f32 in all three (a vector FMA, or the correctly
+/// rounded software fma in the baseline), and lanes are independent, so all
+/// three give the same bits.
 mod dispatch {
     use super::{Element, Grid, Group, Isa};
 
-    /// The instruction set `advance` picks on this processor.
+    /// The instruction set `advance` picks on this processor (detected
+    /// once, capped by [`super::ISA_ENV`]).
     pub(super) fn isa() -> Isa {
+        static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *ISA.get_or_init(|| {
+            let cap = std::env::var(super::ISA_ENV)
+                .ok()
+                .and_then(|v| Isa::parse(&v))
+                .unwrap_or(Isa::Avx512);
+            let widest = detected();
+            if cap.register_bytes() < widest.register_bytes() {
+                cap
+            } else {
+                widest
+            }
+        })
+    }
+
+    /// The widest instruction set the processor has.
+    fn detected() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f")
@@ -327,6 +402,11 @@ mod dispatch {
         Isa::Baseline
     }
 
+    /// Steps k0..k1 of a group, compiled for the instruction set whose
+    /// register its packs fill: groups of 64 bytes per pack only for
+    /// AVX-512, of 32 only for AVX2, the rest (SSE2's 16 and the one-lane
+    /// `simulate` path) for the baseline. The `const` conditions are decided
+    /// when the function is instantiated, so each width compiles one variant.
     pub(super) fn advance<E: Element, const W: usize>(
         g: &mut Group<E, W>,
         grid: &Grid,
@@ -334,12 +414,17 @@ mod dispatch {
         k1: usize,
     ) {
         #[cfg(target_arch = "x86_64")]
-        match isa() {
-            // SAFETY: `isa` detected the features on this processor.
-            Isa::Avx512 => return unsafe { advance_avx512(g, grid, k0, k1) },
-            // SAFETY: as above.
-            Isa::Avx2 => return unsafe { advance_avx2(g, grid, k0, k1) },
-            Isa::Baseline => {}
+        {
+            if const { W * size_of::<E>() == 64 } {
+                assert_eq!(isa(), Isa::Avx512, "a 64-byte pack needs AVX-512");
+                // SAFETY: `isa` detected the features on this processor.
+                return unsafe { advance_avx512(g, grid, k0, k1) };
+            }
+            if const { W * size_of::<E>() == 32 } {
+                assert_ne!(isa(), Isa::Baseline, "a 32-byte pack needs AVX2");
+                // SAFETY: as above (AVX-512 machines have AVX2 and FMA).
+                return unsafe { advance_avx2(g, grid, k0, k1) };
+            }
         }
         g.advance(grid, k0, k1)
     }
@@ -719,13 +804,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let sixth = P::from_f64(1.0 / 6.0) * h;
         let slipping = r.mode.ne(zero);
         // μ_d·N·|ω_R2| = |τ_f·ω_R2| while slipping.
-        let slip = |s: &[P<E, W>; sig::N]| {
-            P::select(
-                slipping,
-                (s[sig::FRICTION_TORQUE] * s[sig::RING2_SPEED]).abs(),
-                zero,
-            )
-        };
+        let slip = |s: &[P<E, W>; sig::N]| slip_power(slipping, s);
 
         let (f1, signals) = self.rhs(u0, y, r);
         let (u_half, u1) = if flat {
@@ -738,6 +817,14 @@ impl<E: Element, const W: usize> Group<E, W> {
         };
         let (f2, s2) = self.rhs(&u_half, &axpy(y, &f1, half), r);
         let (f3, s3) = self.rhs(&u_half, &axpy(y, &f2, half), r);
+        // f1 + 2(f2 + f3) and its energy twin, summed before the last stage
+        // (the same operations in the same order as summing at the end, so
+        // the same bits) so that f2 and f3 need not live through it.
+        let mut inner = f1;
+        seq!(i in 0..11 {
+            inner[i] = two.mul_add(f2[i] + f3[i], f1[i]);
+        });
+        let inner_energy = slip(&signals) + two * (slip(&s2) + slip(&s3));
         let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
         // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation where
         // the precision needs it (Element::COMPENSATED; the carry stays 0 in f64).
@@ -745,16 +832,16 @@ impl<E: Element, const W: usize> Group<E, W> {
         let mut cn = *carry;
         if !E::COMPENSATED {
             seq!(i in 0..11 {
-                yn[i] = sixth.mul_add(two.mul_add(f2[i] + f3[i], f1[i]) + f4[i], y[i]);
+                yn[i] = sixth.mul_add(inner[i] + f4[i], y[i]);
             });
         } else {
             seq!(i in 0..11 {
-                let inc = sixth.mul_add(two.mul_add(f2[i] + f3[i], f1[i]) + f4[i], cn[i]);
+                let inc = sixth.mul_add(inner[i] + f4[i], cn[i]);
                 yn[i] = y[i] + inc;
                 cn[i] = inc - (yn[i] - y[i]);
             });
         }
-        let energy = sixth * (slip(&signals) + two * (slip(&s2) + slip(&s3)) + slip(&s4));
+        let energy = sixth * (inner_energy + slip(&s4));
         Sub {
             y: yn,
             carry: cn,
@@ -789,7 +876,7 @@ impl<E: Element, const W: usize> Group<E, W> {
 
     /// Where guard `g` has left the regime: ≤ 0, or < 0 for the stuck clutch's.
     #[inline(always)]
-    fn ended(g: P<E, W>, strict: Mask<W>) -> Mask<W> {
+    fn ended(g: P<E, W>, strict: Mask<E, W>) -> Mask<E, W> {
         let zero = P::from_f64(0.0);
         (strict & g.lt(zero)) | (!strict & g.le(zero))
     }
@@ -797,14 +884,14 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// The guards whose regime ends strictly below 0: the stuck clutch's
     /// (|λ| > μ_s·N unlocks; |λ| = μ_s·N still holds).
     #[inline(always)]
-    fn strict(r: &Regime<E, W>) -> [Mask<W>; GUARDS] {
+    fn strict(r: &Regime<E, W>) -> [Mask<E, W>; GUARDS] {
         let no = Mask::splat(false);
         [r.mode.eq(P::from_f64(0.0)), no, no]
     }
 
     /// Which guards a pass crossed: those past their threshold at its end.
     #[inline(always)]
-    fn crossed(r: &Regime<E, W>, g1: &[P<E, W>; GUARDS]) -> [Mask<W>; GUARDS] {
+    fn crossed(r: &Regime<E, W>, g1: &[P<E, W>; GUARDS]) -> [Mask<E, W>; GUARDS] {
         let strict = Self::strict(r);
         std::array::from_fn(|i| Self::ended(g1[i], strict[i]))
     }
@@ -867,7 +954,7 @@ impl<E: Element, const W: usize> Group<E, W> {
 
     /// The slip energy of a (sub)step of step k, in the lanes `active`.
     #[inline(always)]
-    fn add_energy(&mut self, grid: &Grid, k: usize, energy: P<E, W>, active: Mask<W>) {
+    fn add_energy(&mut self, grid: &Grid, k: usize, energy: P<E, W>, active: Mask<E, W>) {
         let e = P::select(active, energy, P::from_f64(0.0));
         for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
             if k >= k0 && k < k1 {
@@ -981,10 +1068,10 @@ impl<E: Element, const W: usize> Group<E, W> {
         grid: &Grid,
         k: usize,
         r: &Regime<E, W>,
-        active: Mask<W>,
+        active: Mask<E, W>,
         at: P<E, W>,
         end: &Sub<E, W>,
-        fired: [Mask<W>; GUARDS],
+        fired: [Mask<E, W>; GUARDS],
     ) {
         let zero = P::from_f64(0.0);
         let c = &self.c;
@@ -1066,7 +1153,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// Event metrics: the first located time (k + φ)·dt in each window, kept
     /// as the step index k and the fraction φ (exact in f32 at any k).
     #[inline(always)]
-    fn record(&mut self, grid: &Grid, k: usize, happened: [Mask<W>; 4], at: P<E, W>) {
+    fn record(&mut self, grid: &Grid, k: usize, happened: [Mask<E, W>; 4], at: P<E, W>) {
         let kf = P::from_f64(k as f64);
         let unset = P::from_f64(UNSET);
         for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
@@ -1082,12 +1169,12 @@ impl<E: Element, const W: usize> Group<E, W> {
 
     /// Moves the lanes `passed` on to their next schedule kink (the list ends
     /// in a sentinel, where they stay).
-    fn next_kinks(&mut self, passed: Mask<W>) {
+    fn next_kinks(&mut self, passed: Mask<E, W>) {
         if !passed.any() {
             return;
         }
         for lane in 0..W {
-            if passed.0[lane] {
+            if passed.lane(lane) {
                 let i = (self.s.kink.0[lane].to_f64() as usize + 1).min(KINKS - 1);
                 self.s.kink.0[lane] = E::from_f64(i as f64);
                 self.s.next_kink.0[lane] = self.c.kink_step[i].0[lane];
@@ -1136,8 +1223,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             clutch_energy: a.clutch_energy.map(|e| v(&e)),
             mode_at_up_end: v(&a.mode_at_up_end),
             delta_at_down_end: v(&a.delta_at_down_end),
-            non_finite: a.non_finite.0[lane],
-            overspeed: a.overspeed.0[lane],
+            non_finite: a.non_finite.lane(lane),
+            overspeed: a.overspeed.lane(lane),
         }
         .outcome(grid.dt, E::PRECISION, &grid.record)
     }
@@ -1145,7 +1232,12 @@ impl<E: Element, const W: usize> Group<E, W> {
 
 /// Whether (k + φ)·dt, φ ∈ [0, 1], lies in the window of samples k0..=k1.
 #[inline(always)]
-fn in_window<E: Element, const W: usize>(k: usize, k0: usize, k1: usize, phi: P<E, W>) -> Mask<W> {
+fn in_window<E: Element, const W: usize>(
+    k: usize,
+    k0: usize,
+    k1: usize,
+    phi: P<E, W>,
+) -> Mask<E, W> {
     let all = Mask::splat(true);
     let none = Mask::splat(false);
     let after = if k >= k0 {
@@ -1163,6 +1255,17 @@ fn in_window<E: Element, const W: usize>(k: usize, k0: usize, k1: usize, phi: P<
         none
     };
     after & before
+}
+
+/// The slip power μ_d·N·|ω_R2| = |τ_f·ω_R2| from a stage's signals, where
+/// `slipping`, else 0.
+#[inline(always)]
+fn slip_power<E: Element, const W: usize>(slipping: Mask<E, W>, s: &[P<E, W>; sig::N]) -> P<E, W> {
+    P::select(
+        slipping,
+        (s[sig::FRICTION_TORQUE] * s[sig::RING2_SPEED]).abs(),
+        P::from_f64(0.0),
+    )
 }
 
 /// The cubic Hermite interpolant of a (sub)step of length h from y0 (slope
@@ -1210,7 +1313,7 @@ fn illinois<E: Element, const W: usize>(
     g: impl Fn(P<E, W>) -> P<E, W>,
     g_start: P<E, W>,
     g_end: P<E, W>,
-    strict: Mask<W>,
+    strict: Mask<E, W>,
 ) -> P<E, W> {
     let zero = P::from_f64(0.0);
     let half = P::from_f64(0.5);
@@ -1244,7 +1347,11 @@ fn illinois<E: Element, const W: usize>(
 
 /// Lane-wise choice between two (sub)steps.
 #[inline(always)]
-fn select_sub<E: Element, const W: usize>(m: Mask<W>, t: &Sub<E, W>, f: &Sub<E, W>) -> Sub<E, W> {
+fn select_sub<E: Element, const W: usize>(
+    m: Mask<E, W>,
+    t: &Sub<E, W>,
+    f: &Sub<E, W>,
+) -> Sub<E, W> {
     let mut out = *f;
     seq!(i in 0..11 {
         out.y[i] = P::select(m, t.y[i], f.y[i]);
@@ -1258,7 +1365,7 @@ fn select_sub<E: Element, const W: usize>(m: Mask<W>, t: &Sub<E, W>, f: &Sub<E, 
 /// Lane-wise choice between two sets of controls.
 #[inline(always)]
 fn select_controls<E: Element, const W: usize>(
-    m: Mask<W>,
+    m: Mask<E, W>,
     t: &Controls<E, W>,
     f: &Controls<E, W>,
 ) -> Controls<E, W> {
@@ -1411,7 +1518,7 @@ mod tests {
     /// there (θ = 1), and a linear one at its root.
     #[test]
     fn illinois_finds_roots_at_and_inside_the_step_end() {
-        let no = Mask::<1>::splat(false);
+        let no = Mask::<f64, 1>::splat(false);
         let at_end = illinois(
             |th: P1| P1::from_f64(1.0) - th,
             P1::from_f64(1.0),
@@ -1429,7 +1536,7 @@ mod tests {
     #[test]
     fn windows_hold_located_times_by_step_and_fraction() {
         let at = |phi: f64| P1::from_f64(phi);
-        let holds = |k, phi| in_window(k, 10, 20, at(phi)).0[0];
+        let holds = |k, phi| in_window(k, 10, 20, at(phi)).lane(0);
         assert!(!holds(8, 1.0));
         assert!(!holds(9, 0.5));
         assert!(holds(9, 1.0));

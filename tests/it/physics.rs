@@ -261,7 +261,7 @@ fn f32_within_budget() {
 }
 
 /// A lane's result does not depend on its group or its neighbours: the same
-/// run alone (one lane) and in lane 11 of a 16-lane group gives identical bits.
+/// run alone (one lane) and as run 11 of a batch of 16 gives identical bits.
 #[test]
 fn lanes_are_independent() {
     let mut models = random_points(16, 3);
@@ -271,6 +271,40 @@ fn lanes_are_independent() {
     models.truncate(13);
     let alone = lockstep::run_one(&models[12], Precision::F64, &mut |_, _| {});
     assert_eq!(alone, lockstep::run(&models, Precision::F64).unwrap()[12]);
+}
+
+/// Every instruction set the lockstep integrator is compiled for, at its own
+/// lanes per group (`SHIFTSWEEP_ISA` caps it; one this processor lacks falls
+/// back to the widest it has), gives the same bytes in both precisions, on
+/// both paper designs (17 runs: the last group padded at every width).
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for design in ["paper-upshift-bbd", "paper-downshift-bbd"] {
+        let spec = root.join(format!("sweeps/{design}.toml"));
+        for precision in ["f32", "f64"] {
+            let mut files = Vec::new();
+            for isa in ["baseline", "avx2", "avx512"] {
+                let out = dir.path().join(format!("{design}-{precision}-{isa}.csv"));
+                let o = std::process::Command::new(env!("CARGO_BIN_EXE_shiftsweep"))
+                    .args(["sweep", spec.to_str().unwrap(), "--out"])
+                    .arg(&out)
+                    .args(["--backend", "cpu", "--precision", precision, "--quiet"])
+                    .env(lockstep::ISA_ENV, isa)
+                    .output()
+                    .unwrap();
+                assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+                files.push((isa, std::fs::read(&out).unwrap()));
+            }
+            for (isa, bytes) in &files[1..] {
+                assert!(
+                    *bytes == files[0].1,
+                    "{design} {precision}: {isa} differs from baseline"
+                );
+            }
+        }
+    }
 }
 
 /// A pressure too low for μ_s·N to reach the reaction torque: `no_lock`, with

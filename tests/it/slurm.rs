@@ -4,6 +4,7 @@
 //! controller from a skip into a failure): sharded job arrays that merge into
 //! the unsharded file byte for byte, a task killed with SIGKILL mid-run that
 //! requeues and resumes, a task that fails for good and holds the merge back,
+//! a robust sweep whose merge writes both its files,
 //! and bad requests refused before anything is written.
 
 use std::path::{Path, PathBuf};
@@ -12,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use crate::common::stderr;
 use shiftsweep::results::sidecar;
+use shiftsweep::sweep::points::samples_path;
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_shiftsweep"));
@@ -428,6 +430,34 @@ fn job_arrays_merge_into_the_unsharded_file() {
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("sbatch"), "{}", stderr(&o));
+}
+
+/// A robust sweep (the shipped study, its draws cut to 12 per point) in 3
+/// tasks: the merge job writes the per-point file and the samples file, both
+/// byte-identical to the unsharded sweep's.
+#[test]
+fn a_robust_sweep_merges_both_its_files() {
+    if !cluster() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/robust-upshift.toml"),
+    )
+    .unwrap();
+    let spec = dir.path().join("robust.toml");
+    std::fs::write(&spec, shipped.replace("samples = 256", "samples = 12")).unwrap();
+    let out = dir.path().join("robust.csv");
+    let (_, merge) = submit(&spec, 3, &out, &[]);
+    completed(&merge, &sidecar(&out, ".slurm"));
+    let whole = dir.path().join("whole.csv");
+    assert_eq!(std::fs::read(&out).unwrap(), unsharded(&spec, &whole));
+    assert_eq!(
+        std::fs::read(samples_path(&out)).unwrap(),
+        std::fs::read(samples_path(&whole)).unwrap()
+    );
+    let stdout = ok(&run(&["status", s(&out)]));
+    assert!(stdout.contains("merged into"), "{stdout}");
 }
 
 #[test]
