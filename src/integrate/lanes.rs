@@ -40,16 +40,6 @@ pub trait Element:
     /// (1e-3), so f64 does not (measured: its responses move by at most
     /// 2.1e-12, and it runs 45–60 % faster: 606–670 against 416 runs/s here).
     const COMPENSATED: bool;
-    /// Whether [`Element::mul_add`] fuses. Every `a.mul_add(b, c)` of the
-    /// step loop stands where it had a·b + c, in the same order, so unfused
-    /// it computes what it did before, bit for bit. In f32 it does: the AVX-512 f32
-    /// step has a fifth fewer instructions with FMA (1,061–1,139 against
-    /// 932–944 runs/s, `bench --backend cpu --runs 4096`, the 2-core
-    /// AVX-512 development machine), and one rounding instead of two only
-    /// shrinks its error. In f64 it does not: the f64 step spills more with
-    /// the three-operand FMA (557–673 runs/s against 689–694), and unfused its
-    /// arithmetic and bits stay as they were.
-    const FUSED: bool;
     /// The unsigned integer of the type's width: a mask lane is all ones
     /// (true) or all zeros (false) in it, as a vector compare leaves it.
     type Bits: Copy
@@ -69,8 +59,19 @@ pub trait Element:
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
     fn sqrt(self) -> Self;
-    /// self·a + b: with one rounding (IEEE 754 fusedMultiplyAdd) where
-    /// [`Element::FUSED`], else with two.
+    /// self·a + b with one rounding (IEEE 754 fusedMultiplyAdd). Every
+    /// `a.mul_add(b, c)` of the step loop stands where it had a·b + c, in
+    /// the same order; fused, it rounds once instead of twice, which only
+    /// shrinks its error, and it is one instruction instead of two. The f32
+    /// step on the 2-core AVX-512 Xeon: a fifth fewer instructions, 1,061–1,139
+    /// against 932–944 runs/s (`bench --backend cpu --runs 4096`). The f64
+    /// step there spilled more with FMA and ran slower (557–673 against
+    /// 689–694, with the old byte-per-lane masks); on the 2-core AVX2 EPYC,
+    /// with lane-wide masks, FMA takes the f64 step from 2,879 to 2,368
+    /// instructions and leaves no scalar code in it (unfused, the vectoriser
+    /// had split some packs into scalar lanes), and f64 went from 0.43 to
+    /// 0.50 of the f32 throughput measured in the same calls (f32 unchanged).
+    /// The baseline build calls the correctly rounded software fma.
     fn mul_add(self, a: Self, b: Self) -> Self;
     fn max(self, o: Self) -> Self;
     fn min(self, o: Self) -> Self;
@@ -89,12 +90,11 @@ pub trait Element:
 /// Each k! is exact in the type, so each coefficient is the correctly rounded
 /// 1/k! that the WGSL preludes write as literals.
 macro_rules! element_impl {
-    ($t:ident, $bits:ident, $precision:ident, $compensated:expr, $fused:expr, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
+    ($t:ident, $bits:ident, $precision:ident, $compensated:expr, $mant:expr, $bias:expr, $lo:expr, $ln2_hi:expr, $ln2_lo:expr, $terms:expr) => {
         impl Element for $t {
             const PRECISION: crate::metrics::Precision = crate::metrics::Precision::$precision;
             const EPSILON: f64 = $t::EPSILON as f64;
             const COMPENSATED: bool = $compensated;
-            const FUSED: bool = $fused;
             type Bits = $bits;
             const ONES: $bits = $bits::MAX;
             #[inline(always)]
@@ -119,11 +119,7 @@ macro_rules! element_impl {
             }
             #[inline(always)]
             fn mul_add(self, a: Self, b: Self) -> Self {
-                if $fused {
-                    $t::mul_add(self, a, b)
-                } else {
-                    self * a + b
-                }
+                $t::mul_add(self, a, b)
             }
             #[inline(always)]
             fn max(self, o: Self) -> Self {
@@ -178,7 +174,6 @@ element_impl!(
     u32,
     F32,
     true,
-    true,
     23,
     127,
     -87.0,
@@ -191,7 +186,6 @@ element_impl!(
     f64,
     u64,
     F64,
-    false,
     false,
     52,
     1023,
@@ -256,17 +250,11 @@ impl<E: Element, const W: usize> Pack<E, W> {
     pub fn sqrt(self) -> Self {
         self.map(E::sqrt)
     }
-    /// self·a + b in every lane ([`Element::mul_add`]); fused, it is a vector
-    /// FMA where the step loop is compiled for AVX-512 or AVX2+FMA and the
-    /// correctly rounded software fma elsewhere (the same bits either way).
-    /// Unfused, it is the pack operators' `self * a + b`, which the
-    /// vectoriser handles as it did before `mul_add` existed (a loop over
-    /// three packs of it left scalar multiplies in the f64 step).
+    /// self·a + b in every lane ([`Element::mul_add`]): a vector FMA where
+    /// the step loop is compiled for AVX-512 or AVX2+FMA and the correctly
+    /// rounded software fma elsewhere (the same bits either way).
     #[inline(always)]
     pub fn mul_add(self, a: Self, b: Self) -> Self {
-        if !E::FUSED {
-            return self * a + b;
-        }
         let mut out = self.0;
         for i in 0..W {
             out[i] = E::mul_add(self.0[i], a.0[i], b.0[i]);

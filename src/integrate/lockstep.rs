@@ -359,11 +359,11 @@ pub fn vector_isa() -> Isa {
 /// generic step loop compiled for AVX-512, AVX2+FMA and the baseline, each at
 /// the lanes that fill its register ([`Isa::lanes`]). No floating-point
 /// contraction happens in any of them; the products the loop writes as
-/// `mul_add` are fused in f32 in all three (a vector FMA, or the correctly
+/// `mul_add` are fused in all three (a vector FMA, or the correctly
 /// rounded software fma in the baseline), and lanes are independent, so all
 /// three give the same bits.
 mod dispatch {
-    use super::{Element, Grid, Group, Isa};
+    use super::{Controls, Element, Grid, Group, Isa, Sub};
 
     /// The instruction set `advance` picks on this processor (detected
     /// once, capped by [`super::ISA_ENV`]).
@@ -427,6 +427,69 @@ mod dispatch {
             }
         }
         g.advance(grid, k0, k1)
+    }
+
+    /// [`Group::passes`], out of line (the fast path stays small) but
+    /// compiled for the instruction set of the step loop that calls it:
+    /// groups of 64 and 32 bytes per pack run only in the AVX-512 and AVX2
+    /// builds of `advance`.
+    #[inline(always)]
+    pub(super) fn passes<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k: usize,
+        u0: &mut Controls<E, W>,
+        first: Sub<E, W>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if const { W * size_of::<E>() == 64 } {
+                // SAFETY: only `advance_avx512` steps such groups (`advance`).
+                return unsafe { passes_avx512(g, grid, k, u0, first) };
+            }
+            if const { W * size_of::<E>() == 32 } {
+                // SAFETY: only `advance_avx2` steps such groups (`advance`).
+                return unsafe { passes_avx2(g, grid, k, u0, first) };
+            }
+        }
+        passes_baseline(g, grid, k, u0, first)
+    }
+
+    #[inline(never)]
+    fn passes_baseline<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k: usize,
+        u0: &mut Controls<E, W>,
+        first: Sub<E, W>,
+    ) {
+        g.passes(grid, k, u0, first)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
+    unsafe fn passes_avx512<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k: usize,
+        u0: &mut Controls<E, W>,
+        first: Sub<E, W>,
+    ) {
+        g.passes(grid, k, u0, first)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(never)]
+    #[target_feature(enable = "avx2,avx,fma")]
+    unsafe fn passes_avx2<E: Element, const W: usize>(
+        g: &mut Group<E, W>,
+        grid: &Grid,
+        k: usize,
+        u0: &mut Controls<E, W>,
+        first: Sub<E, W>,
+    ) {
+        g.passes(grid, k, u0, first)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -829,7 +892,12 @@ impl<E: Element, const W: usize> Group<E, W> {
         // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation where
         // the precision needs it (Element::COMPENSATED; the carry stays 0 in f64).
         let mut yn = *y;
-        let mut cn = *carry;
+        // Uncompensated, the carry is 0 throughout: not read, so not copied.
+        let mut cn = if E::COMPENSATED {
+            *carry
+        } else {
+            [zero; ix::N]
+        };
         if !E::COMPENSATED {
             seq!(i in 0..11 {
                 yn[i] = sixth.mul_add(inner[i] + f4[i], y[i]);
@@ -935,7 +1003,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             *u0 = sub.u1;
             return sub.signals;
         }
-        self.passes(grid, k, u0, sub);
+        dispatch::passes(self, grid, k, u0, sub);
         sub.signals
     }
 
@@ -949,7 +1017,9 @@ impl<E: Element, const W: usize> Group<E, W> {
         });
         self.acc.non_finite = self.acc.non_finite | !finite;
         self.s.y = sub.y;
-        self.s.carry = sub.carry;
+        if E::COMPENSATED {
+            self.s.carry = sub.carry;
+        }
     }
 
     /// The slip energy of a (sub)step of step k, in the lanes `active`.
@@ -964,8 +1034,10 @@ impl<E: Element, const W: usize> Group<E, W> {
     }
 
     /// The passes of a step in which some lane switches or reaches a kink
-    /// (see [`PASSES`]); `first` is the first pass, already taken.
-    #[inline(never)]
+    /// (see [`PASSES`]); `first` is the first pass, already taken. Kept out
+    /// of the step loop's fast path by `dispatch::passes`, which compiles it
+    /// for the step loop's instruction set.
+    #[inline(always)]
     fn passes(&mut self, grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>) {
         let zero = P::from_f64(0.0);
         let one = P::from_f64(1.0);
