@@ -452,67 +452,48 @@ mod dispatch {
                 return unsafe { passes_avx2(g, grid, k, u0, first) };
             }
         }
-        passes_baseline(g, grid, k, u0, first)
+        // SAFETY: the baseline build needs no feature.
+        unsafe { passes_baseline(g, grid, k, u0, first) }
     }
 
-    #[inline(never)]
-    fn passes_baseline<E: Element, const W: usize>(
-        g: &mut Group<E, W>,
-        grid: &Grid,
-        k: usize,
-        u0: &mut Controls<E, W>,
-        first: Sub<E, W>,
-    ) {
-        g.passes(grid, k, u0, first)
+    /// `$name`: `Group::$method` compiled as a function of its own, under
+    /// the attributes given (the target features of one instruction set,
+    /// out of line for the passes). Unsafe to call where the processor lacks
+    /// those features.
+    macro_rules! build {
+        ($(#[$attr:meta])* $name:ident = $method:ident($($arg:ident: $ty:ty),*)) => {
+            $(#[$attr])*
+            unsafe fn $name<E: Element, const W: usize>(g: &mut Group<E, W>, $($arg: $ty),*) {
+                g.$method($($arg),*)
+            }
+        };
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[inline(never)]
-    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
-    unsafe fn passes_avx512<E: Element, const W: usize>(
-        g: &mut Group<E, W>,
-        grid: &Grid,
-        k: usize,
-        u0: &mut Controls<E, W>,
-        first: Sub<E, W>,
-    ) {
-        g.passes(grid, k, u0, first)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[inline(never)]
-    #[target_feature(enable = "avx2,avx,fma")]
-    unsafe fn passes_avx2<E: Element, const W: usize>(
-        g: &mut Group<E, W>,
-        grid: &Grid,
-        k: usize,
-        u0: &mut Controls<E, W>,
-        first: Sub<E, W>,
-    ) {
-        g.passes(grid, k, u0, first)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
-    unsafe fn advance_avx512<E: Element, const W: usize>(
-        g: &mut Group<E, W>,
-        grid: &Grid,
-        k0: usize,
-        k1: usize,
-    ) {
-        g.advance(grid, k0, k1)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,avx,fma")]
-    unsafe fn advance_avx2<E: Element, const W: usize>(
-        g: &mut Group<E, W>,
-        grid: &Grid,
-        k0: usize,
-        k1: usize,
-    ) {
-        g.advance(grid, k0, k1)
-    }
+    build!(#[inline(never)] passes_baseline = passes(
+        grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>
+    ));
+    build!(
+        #[cfg(target_arch = "x86_64")]
+        #[inline(never)]
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
+        passes_avx512 = passes(grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>)
+    );
+    build!(
+        #[cfg(target_arch = "x86_64")]
+        #[inline(never)]
+        #[target_feature(enable = "avx2,avx,fma")]
+        passes_avx2 = passes(grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>)
+    );
+    build!(
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
+        advance_avx512 = advance(grid: &Grid, k0: usize, k1: usize)
+    );
+    build!(
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,avx,fma")]
+        advance_avx2 = advance(grid: &Grid, k0: usize, k1: usize)
+    );
 }
 
 type P<E, const W: usize> = Pack<E, W>;
