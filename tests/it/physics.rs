@@ -295,6 +295,20 @@ fn every_instruction_set_gives_the_same_bits() {
                     .output()
                     .unwrap();
                 assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+                // The cap took: the meta names the instruction set that ran,
+                // which is the one asked for wherever the processor has it.
+                let meta: serde_json::Value = serde_json::from_slice(
+                    &std::fs::read(shiftsweep::results::sidecar(&out, ".meta.json")).unwrap(),
+                )
+                .unwrap();
+                let adapter = meta["adapter"].as_str().unwrap();
+                let ran = lockstep::Isa::parse(isa)
+                    .filter(|i| i.register_bytes() <= lockstep::vector_isa().register_bytes())
+                    .unwrap_or(lockstep::vector_isa());
+                assert!(
+                    adapter.contains(&format!("{}, ", ran.name())),
+                    "{isa}: {adapter}"
+                );
                 files.push((isa, std::fs::read(&out).unwrap()));
             }
             for (isa, bytes) in &files[1..] {
