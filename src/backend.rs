@@ -67,12 +67,13 @@ impl Backend for CpuLockstep {
     }
 
     fn adapter(&self) -> String {
+        let lanes = lockstep::vector_isa().lanes(self.precision);
         format!(
-            "{} ({} threads, {}, {} lanes)",
+            "{} ({} threads, {}, {lanes} lane{})",
             cpu_name(),
             rayon::current_num_threads(),
             lockstep::vector_isa().name(),
-            lockstep::vector_isa().lanes(self.precision)
+            if lanes == 1 { "" } else { "s" }
         )
     }
 

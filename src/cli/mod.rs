@@ -72,24 +72,27 @@ enum Command {
 impl Cli {
     /// Runs the command; prints the error (if any) and returns the exit status.
     pub fn run(&self) -> ExitCode {
-        let result = match &self.command {
-            Command::Simulate(a) => simulate::run(a),
-            Command::Sweep(a) => sweep::run(a),
-            Command::Merge(a) => merge::run(a),
-            Command::Slurm(a) => slurm::run(a),
-            Command::Status(a) => status::run(a),
-            Command::Fit(a) => fit::run(a),
-            Command::Optimize(a) => optimize::run(a),
-            Command::Run(a) => run::run(a),
-            Command::Validate(a) => validate::run(a),
-            Command::Bench(a) => bench::run(a),
-            Command::Map(a) => map::run(a),
-            Command::Sensitivity(a) => sensitivity::run(a),
-            Command::Keys => {
-                keys::run();
-                Ok(())
-            }
-        };
+        // A typo in the instruction-set cap is refused before any work.
+        let result = lockstep::isa_cap()
+            .map_err(Failure::from)
+            .and_then(|_| match &self.command {
+                Command::Simulate(a) => simulate::run(a),
+                Command::Sweep(a) => sweep::run(a),
+                Command::Merge(a) => merge::run(a),
+                Command::Slurm(a) => slurm::run(a),
+                Command::Status(a) => status::run(a),
+                Command::Fit(a) => fit::run(a),
+                Command::Optimize(a) => optimize::run(a),
+                Command::Run(a) => run::run(a),
+                Command::Validate(a) => validate::run(a),
+                Command::Bench(a) => bench::run(a),
+                Command::Map(a) => map::run(a),
+                Command::Sensitivity(a) => sensitivity::run(a),
+                Command::Keys => {
+                    keys::run();
+                    Ok(())
+                }
+            });
         match result {
             Ok(()) => ExitCode::SUCCESS,
             Err(f) => {
@@ -182,6 +185,7 @@ macro_rules! classify {
 }
 
 use shiftsweep::gpu::{AdapterError, GpuError};
+use shiftsweep::integrate::lockstep::{self, UnknownIsa};
 use shiftsweep::map::MapError;
 use shiftsweep::map::lattice::LatticeError;
 use shiftsweep::model::ParamError;
@@ -199,7 +203,7 @@ use shiftsweep::sweep::run::RunError;
 use shiftsweep::sweep::shard::ShardEnvError;
 
 classify!(Input: Usage, SpecError, PlanError, ParamError, DataError, TableError, FitError,
-    LatticeError, ObjectiveError, ShardEnvError);
+    LatticeError, ObjectiveError, ShardEnvError, UnknownIsa);
 classify!(Failed: std::io::Error, serde_json::Error, MapError, PlotError, StudyError,
     status::Incomplete);
 

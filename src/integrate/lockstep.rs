@@ -242,13 +242,20 @@ pub fn batch(
     precision: Precision,
     record: Record,
 ) -> Result<Box<dyn Batch>, GridMismatch> {
+    /// The baseline's lanes ([`Isa::lanes`]), as constants.
+    const BASELINE_F32: usize = if cfg!(target_arch = "x86_64") { 1 } else { 4 };
+    const BASELINE_F64: usize = if cfg!(target_arch = "x86_64") { 1 } else { 2 };
     Ok(match (precision, vector_isa().lanes(precision)) {
+        #[cfg(target_arch = "x86_64")]
         (Precision::F32, 16) => Box::new(Lockstep::<f32, 16>::recording(models, record)?),
+        #[cfg(target_arch = "x86_64")]
         (Precision::F32, 8) => Box::new(Lockstep::<f32, 8>::recording(models, record)?),
-        (Precision::F32, _) => Box::new(Lockstep::<f32, 4>::recording(models, record)?),
+        (Precision::F32, _) => Box::new(Lockstep::<f32, BASELINE_F32>::recording(models, record)?),
+        #[cfg(target_arch = "x86_64")]
         (Precision::F64, 8) => Box::new(Lockstep::<f64, 8>::recording(models, record)?),
+        #[cfg(target_arch = "x86_64")]
         (Precision::F64, 4) => Box::new(Lockstep::<f64, 4>::recording(models, record)?),
-        (Precision::F64, _) => Box::new(Lockstep::<f64, 2>::recording(models, record)?),
+        (Precision::F64, _) => Box::new(Lockstep::<f64, BASELINE_F64>::recording(models, record)?),
     })
 }
 
@@ -335,12 +342,22 @@ impl Isa {
     /// 2-core AVX2 EPYC, 951 against 687 in f32 (groups of 8 against 16,
     /// where each pack took two registers and spilled) and 426 against 438
     /// in f64 (4 against 8, even).
+    ///
+    /// The x86_64 baseline (SSE2) takes one lane: it has no fused
+    /// multiply-add, so every `mul_add` is a software fma call per lane
+    /// whatever the group, and SSE2-wide groups (37 f32 runs/s against 900
+    /// for AVX2 on the EPYC) would cost two more compiled instances of the
+    /// step loop for a processor that rarely exists. Elsewhere (NEON has
+    /// FMA) it fills its 16-byte register.
     pub fn lanes(self, precision: Precision) -> usize {
         let bytes = match precision {
             Precision::F32 => 4,
             Precision::F64 => 8,
         };
-        self.register_bytes() / bytes
+        match self {
+            Isa::Baseline if cfg!(target_arch = "x86_64") => 1,
+            _ => self.register_bytes() / bytes,
+        }
     }
 }
 
@@ -348,6 +365,24 @@ impl Isa {
 /// integrator uses (`avx512`, `avx2` or `baseline`), to compare them on one
 /// machine; one the processor lacks is not taken.
 pub const ISA_ENV: &str = "SHIFTSWEEP_ISA";
+
+/// An [`ISA_ENV`] value that names no instruction set.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{ISA_ENV}={value:?} names no instruction set: expected avx512, avx2 or baseline")]
+pub struct UnknownIsa {
+    pub value: String,
+}
+
+/// The cap [`ISA_ENV`] sets: none where it is unset or empty.
+pub fn isa_cap() -> Result<Option<Isa>, UnknownIsa> {
+    match std::env::var(ISA_ENV) {
+        Ok(v) if !v.is_empty() => Isa::parse(&v).map(Some).ok_or(UnknownIsa { value: v }),
+        Ok(_) | Err(std::env::VarError::NotPresent) => Ok(None),
+        Err(std::env::VarError::NotUnicode(v)) => Err(UnknownIsa {
+            value: v.to_string_lossy().into_owned(),
+        }),
+    }
+}
 
 /// The vector instruction set the lockstep integrator uses on this
 /// processor: the widest it has, no wider than [`ISA_ENV`] allows.
@@ -363,16 +398,20 @@ pub fn vector_isa() -> Isa {
 /// rounded software fma in the baseline), and lanes are independent, so all
 /// three give the same bits.
 mod dispatch {
-    use super::{Controls, Element, Grid, Group, Isa, Sub};
+    use super::{Controls, Element, Grid, Group, Isa, Mask, OnPass, P, Regime, Sub, ix};
 
     /// The instruction set `advance` picks on this processor (detected
-    /// once, capped by [`super::ISA_ENV`]).
+    /// once, capped by [`super::ISA_ENV`]). The command line refuses an
+    /// unknown cap before any work ([`super::isa_cap`]); a library caller
+    /// that set one is warned once and gets no cap.
     pub(super) fn isa() -> Isa {
         static ISA: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
         *ISA.get_or_init(|| {
-            let cap = std::env::var(super::ISA_ENV)
-                .ok()
-                .and_then(|v| Isa::parse(&v))
+            let cap = super::isa_cap()
+                .unwrap_or_else(|e| {
+                    eprintln!("warning: {e}; using the widest the processor has");
+                    None
+                })
                 .unwrap_or(Isa::Avx512);
             let widest = detected();
             if cap.register_bytes() < widest.register_bytes() {
@@ -402,11 +441,47 @@ mod dispatch {
         Isa::Baseline
     }
 
-    /// Steps k0..k1 of a group, compiled for the instruction set whose
-    /// register its packs fill: groups of 64 bytes per pack only for
-    /// AVX-512, of 32 only for AVX2, the rest (SSE2's 16 and the one-lane
-    /// `simulate` path) for the baseline. The `const` conditions are decided
-    /// when the function is instantiated, so each width compiles one variant.
+    /// `$call` on module `$m`: the build of the instruction set whose
+    /// register a pack of W values of E fills (64 bytes: AVX-512, 32:
+    /// AVX2, the rest, one lane on x86_64 as for `simulate` and NEON's 16
+    /// bytes elsewhere: the baseline), in E's precision. The `const`
+    /// conditions are decided when the function is instantiated (written
+    /// inline, so that the compiler does not even instantiate the branches
+    /// not taken), so each width and precision compiles one variant.
+    macro_rules! pick {
+        ($e:ty, $w:expr, |$m:ident| $call:expr) => {{
+            #[cfg(target_arch = "x86_64")]
+            {
+                if const { $w * size_of::<$e>() == 64 } {
+                    if const { size_of::<$e>() == 4 } {
+                        use avx512_f32 as $m;
+                        // SAFETY: the step loop runs 64-byte packs only
+                        // where `isa` found AVX-512 (`advance`).
+                        return unsafe { $call };
+                    }
+                    use avx512_f64 as $m;
+                    // SAFETY: as above.
+                    return unsafe { $call };
+                }
+                if const { $w * size_of::<$e>() == 32 } {
+                    if const { size_of::<$e>() == 4 } {
+                        use avx2_f32 as $m;
+                        // SAFETY: 32-byte packs only where `isa` found
+                        // AVX2 and FMA (AVX-512 machines have both).
+                        return unsafe { $call };
+                    }
+                    use avx2_f64 as $m;
+                    // SAFETY: as above.
+                    return unsafe { $call };
+                }
+            }
+            use baseline as $m;
+            // SAFETY: the baseline build needs no feature.
+            unsafe { $call }
+        }};
+    }
+
+    /// Steps k0..k1 of a group, in the build its packs fill ([`pick`]).
     pub(super) fn advance<E: Element, const W: usize>(
         g: &mut Group<E, W>,
         grid: &Grid,
@@ -417,22 +492,16 @@ mod dispatch {
         {
             if const { W * size_of::<E>() == 64 } {
                 assert_eq!(isa(), Isa::Avx512, "a 64-byte pack needs AVX-512");
-                // SAFETY: `isa` detected the features on this processor.
-                return unsafe { advance_avx512(g, grid, k0, k1) };
             }
             if const { W * size_of::<E>() == 32 } {
                 assert_ne!(isa(), Isa::Baseline, "a 32-byte pack needs AVX2");
-                // SAFETY: as above (AVX-512 machines have AVX2 and FMA).
-                return unsafe { advance_avx2(g, grid, k0, k1) };
             }
         }
-        g.advance(grid, k0, k1)
+        pick!(E, W, |m| m::advance(g, grid, k0, k1))
     }
 
     /// [`Group::passes`], out of line (the fast path stays small) but
-    /// compiled for the instruction set of the step loop that calls it:
-    /// groups of 64 and 32 bytes per pack run only in the AVX-512 and AVX2
-    /// builds of `advance`.
+    /// compiled for the instruction set of the step loop that calls it.
     #[inline(always)]
     pub(super) fn passes<E: Element, const W: usize>(
         g: &mut Group<E, W>,
@@ -441,58 +510,129 @@ mod dispatch {
         u0: &mut Controls<E, W>,
         first: Sub<E, W>,
     ) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if const { W * size_of::<E>() == 64 } {
-                // SAFETY: only `advance_avx512` steps such groups (`advance`).
-                return unsafe { passes_avx512(g, grid, k, u0, first) };
-            }
-            if const { W * size_of::<E>() == 32 } {
-                // SAFETY: only `advance_avx2` steps such groups (`advance`).
-                return unsafe { passes_avx2(g, grid, k, u0, first) };
-            }
-        }
-        // SAFETY: the baseline build needs no feature.
-        unsafe { passes_baseline(g, grid, k, u0, first) }
+        pick!(E, W, |m| m::passes(g, grid, k, u0, first))
     }
 
-    /// `$name`: `Group::$method` compiled as a function of its own, under
-    /// the attributes given (the target features of one instruction set,
-    /// out of line for the passes). Unsafe to call where the processor lacks
-    /// those features.
+    /// A pass's RK4 (sub)step, with controls, in a function of its own
+    /// for the passes (the step loop inlines its own), in the passes'
+    /// build: see `build!` for why.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn pass_rk4<E: Element, const W: usize>(
+        g: &Group<E, W>,
+        kf: P<E, W>,
+        phi: P<E, W>,
+        stop: P<E, W>,
+        dt: P<E, W>,
+        y: &[P<E, W>; ix::N],
+        r: &Regime<E, W>,
+        u0: &Controls<E, W>,
+    ) -> Sub<E, W> {
+        pick!(E, W, |m| m::pass_rk4(g, kf, phi, stop, dt, y, r, u0))
+    }
+
+    /// [`illinois`] on a pass's dense output, in a function of its own in
+    /// the passes' build.
+    #[inline(always)]
+    pub(super) fn locate<E: Element, const W: usize>(
+        on: &OnPass<'_, E, W>,
+        g_start: P<E, W>,
+        g_end: P<E, W>,
+        strict: Mask<E, W>,
+    ) -> P<E, W> {
+        pick!(E, W, |m| m::locate(on, g_start, g_end, strict))
+    }
+
+    /// Module `$name`: the step loop (`Group::advance`) and, out of line,
+    /// the event passes and two pieces of them, compiled under the target
+    /// features given. Unsafe to call where the processor lacks them.
+    ///
+    /// For the build's sake: the compiler gives each module's instances a
+    /// codegen unit of their own (in one module, the vector builds were
+    /// compiled one after another on one core), and its loop passes cost
+    /// about the square of a function's size (every pack operation is a
+    /// W-trip loop, each unrolled by a pass over the whole function). LLVM's
+    /// time trace on the 2-core EPYC: the four vector builds of the passes,
+    /// with their RK4 and Illinois inlined, took 735 of the library's
+    /// ~1,000 s.
     macro_rules! build {
-        ($(#[$attr:meta])* $name:ident = $method:ident($($arg:ident: $ty:ty),*)) => {
-            $(#[$attr])*
-            unsafe fn $name<E: Element, const W: usize>(g: &mut Group<E, W>, $($arg: $ty),*) {
-                g.$method($($arg),*)
+        ($(#[$cfg:meta])* $name:ident $(, $features:literal)?) => {
+            $(#[$cfg])*
+            mod $name {
+                use super::super::{ix, illinois, Controls, Element, Grid, Group, Mask, OnPass, P, Regime, Sub};
+
+                $(#[target_feature(enable = $features)])?
+                pub(in super::super) unsafe fn advance<E: Element, const W: usize>(
+                    g: &mut Group<E, W>,
+                    grid: &Grid,
+                    k0: usize,
+                    k1: usize,
+                ) {
+                    g.advance(grid, k0, k1)
+                }
+
+                $(#[target_feature(enable = $features)])?
+                #[inline(never)]
+                pub(in super::super) unsafe fn passes<E: Element, const W: usize>(
+                    g: &mut Group<E, W>,
+                    grid: &Grid,
+                    k: usize,
+                    u0: &mut Controls<E, W>,
+                    first: Sub<E, W>,
+                ) {
+                    g.passes(grid, k, u0, first)
+                }
+
+                $(#[target_feature(enable = $features)])?
+                #[inline(never)]
+                #[allow(clippy::too_many_arguments)]
+                pub(in super::super) unsafe fn pass_rk4<E: Element, const W: usize>(
+                    g: &Group<E, W>,
+                    kf: P<E, W>,
+                    phi: P<E, W>,
+                    stop: P<E, W>,
+                    dt: P<E, W>,
+                    y: &[P<E, W>; ix::N],
+                    r: &Regime<E, W>,
+                    u0: &Controls<E, W>,
+                ) -> Sub<E, W> {
+                    g.rk4(kf, phi, stop, dt, y, &g.s.carry, r, u0, false)
+                }
+
+                $(#[target_feature(enable = $features)])?
+                #[inline(never)]
+                pub(in super::super) unsafe fn locate<E: Element, const W: usize>(
+                    on: &OnPass<'_, E, W>,
+                    g_start: P<E, W>,
+                    g_end: P<E, W>,
+                    strict: Mask<E, W>,
+                ) -> P<E, W> {
+                    illinois(on, g_start, g_end, strict)
+                }
             }
         };
     }
 
-    build!(#[inline(never)] passes_baseline = passes(
-        grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>
-    ));
+    build!(baseline);
     build!(
         #[cfg(target_arch = "x86_64")]
-        #[inline(never)]
-        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
-        passes_avx512 = passes(grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>)
+        avx512_f32,
+        "avx512f,avx512dq,avx512vl,avx2,avx,fma"
     );
     build!(
         #[cfg(target_arch = "x86_64")]
-        #[inline(never)]
-        #[target_feature(enable = "avx2,avx,fma")]
-        passes_avx2 = passes(grid: &Grid, k: usize, u0: &mut Controls<E, W>, first: Sub<E, W>)
+        avx512_f64,
+        "avx512f,avx512dq,avx512vl,avx2,avx,fma"
     );
     build!(
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,avx,fma")]
-        advance_avx512 = advance(grid: &Grid, k0: usize, k1: usize)
+        avx2_f32,
+        "avx2,avx,fma"
     );
     build!(
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,avx,fma")]
-        advance_avx2 = advance(grid: &Grid, k0: usize, k1: usize)
+        avx2_f64,
+        "avx2,avx,fma"
     );
 }
 
@@ -942,7 +1082,14 @@ impl<E: Element, const W: usize> Group<E, W> {
     #[inline(always)]
     fn crossed(r: &Regime<E, W>, g1: &[P<E, W>; GUARDS]) -> [Mask<E, W>; GUARDS] {
         let strict = Self::strict(r);
-        std::array::from_fn(|i| Self::ended(g1[i], strict[i]))
+        // Plain loops, not `array::from_fn` or `map`, on the step's path:
+        // their closures were left out of line (a call per guard per step,
+        // built for the baseline).
+        let mut out = [Mask::splat(false); GUARDS];
+        for i in 0..GUARDS {
+            out[i] = Self::ended(g1[i], strict[i]);
+        }
+        out
     }
 
     /// Whether step k lies outside both shifts' busy spans in every lane
@@ -1028,12 +1175,15 @@ impl<E: Element, const W: usize> Group<E, W> {
         let mut phi = zero;
         let mut u = *u0;
         let mut trial = Some(first);
-        for pass in 0..PASSES {
+        // An opaque bound keeps this a loop: one copy of its large body, not
+        // a copy per pass peeled or unrolled (compile time and code size).
+        let passes = std::hint::black_box(PASSES);
+        for pass in 0..passes {
             let active = phi.lt(one);
             if !active.any() {
                 break;
             }
-            let last = pass == PASSES - 1;
+            let last = pass == passes - 1;
             let r = Regime {
                 mode: self.s.mode,
                 owc: self.s.owc,
@@ -1043,12 +1193,15 @@ impl<E: Element, const W: usize> Group<E, W> {
             let stop = P::select(kink_here, self.s.next_kink_frac, one);
             let sub = match trial.take() {
                 Some(sub) => sub,
-                None => self.rk4(kf, phi, stop, dt, &y, &self.s.carry, &r, &u, false),
+                None => dispatch::pass_rk4(self, kf, phi, stop, dt, &y, &r, &u),
             };
             let strict = Self::strict(&r);
             let g0 = self.guards(&r, &y, u.normal);
             let g1 = self.guards(&r, &sub.y, sub.u1.normal);
-            let mut crossed = Self::crossed(&r, &g1).map(|m| m & active);
+            let mut crossed = Self::crossed(&r, &g1);
+            for m in &mut crossed {
+                *m = *m & active;
+            }
             // Right after a switch of the friction clutch ω_R2 is zero up to
             // its rounding, 4 ulps of |a2x·ω_S| + |a2y·ω_C|; a slip that
             // starts inside that band is a reversal only once it leaves it
@@ -1073,23 +1226,41 @@ impl<E: Element, const W: usize> Group<E, W> {
                 let (f_end, _) = self.rhs(&sub.u1, &sub.y, &r);
                 let h = (stop - phi) * dt;
                 let mut theta = [never; GUARDS];
-                for i in 0..GUARDS {
-                    let guard = |th: P<E, W>| {
-                        let yt = dense(&y, &sub.f0, &sub.y, &f_end, h, th);
-                        let ut = self.controls_at(kf, phi + th * (stop - phi));
-                        self.guards(&r, &yt, ut.normal)[i]
-                    };
-                    let found = illinois(guard, g0[i], g1[i], strict[i]);
+                let mut on_pass = OnPass {
+                    group: self,
+                    r: &r,
+                    y0: &y,
+                    f0: &sub.f0,
+                    y1: &sub.y,
+                    f1: &f_end,
+                    h,
+                    kf,
+                    phi,
+                    span: stop - phi,
+                    guard: 0,
+                };
+                // A loop the compiler keeps (an opaque bound: one copy of the
+                // large, rarely taken body instead of one per guard), over
+                // the guards some lane crossed (theta stays `never` in the
+                // others, as the select below would leave it).
+                for i in 0..std::hint::black_box(GUARDS) {
+                    if !crossed[i].any() {
+                        continue;
+                    }
+                    on_pass.guard = i;
+                    let found = dispatch::locate(&on_pass, g0[i], g1[i], strict[i]);
                     // A guard that did not start inside switches at the pass start.
                     let inside = !Self::ended(g0[i], strict[i]);
                     theta[i] = P::select(crossed[i], P::select(inside, found, zero), never);
                 }
                 let earliest = theta[0].min(theta[1]).min(theta[2]);
                 let located = earliest.le(one);
-                fired = std::array::from_fn(|i| located & theta[i].eq(earliest));
+                for i in 0..GUARDS {
+                    fired[i] = located & theta[i].eq(earliest);
+                }
                 if located.any() {
                     let at_event = phi + earliest * (stop - phi);
-                    let redo = self.rk4(kf, phi, at_event, dt, &y, &self.s.carry, &r, &u, false);
+                    let redo = dispatch::pass_rk4(self, kf, phi, at_event, dt, &y, &r, &u);
                     end = select_sub(located, &redo, &sub);
                     at = P::select(located, at_event, stop);
                 }
@@ -1192,7 +1363,12 @@ impl<E: Element, const W: usize> Group<E, W> {
         self.record(
             grid,
             k,
-            [lock, unlock, engage, release].map(|m| m & active),
+            [
+                lock & active,
+                unlock & active,
+                engage & active,
+                release & active,
+            ],
             at,
         );
         seq!(i in 0..11 {
@@ -1348,6 +1524,49 @@ fn dense<E: Element, const W: usize>(
     out
 }
 
+/// A function of θ ∈ [0, 1] whose root [`illinois`] locates.
+trait Guard<E: Element, const W: usize> {
+    fn at(&self, theta: P<E, W>) -> P<E, W>;
+}
+
+impl<E: Element, const W: usize, F: Fn(P<E, W>) -> P<E, W>> Guard<E, W> for F {
+    #[inline(always)]
+    fn at(&self, theta: P<E, W>) -> P<E, W> {
+        self(theta)
+    }
+}
+
+/// Guard `guard` of a pass of fraction `span` of step k from φ, on the
+/// pass's dense output ([`dense`], in the held regimes `r`) with the
+/// controls at (k + φ + θ·span)·dt. A struct rather than a closure: its
+/// evaluation is always inlined, so it is compiled for the instruction set
+/// of the passes that locate with it (a closure's body would be a function
+/// of its own, built for the baseline).
+struct OnPass<'a, E: Element, const W: usize> {
+    group: &'a Group<E, W>,
+    r: &'a Regime<E, W>,
+    y0: &'a [P<E, W>; ix::N],
+    f0: &'a [P<E, W>; ix::N],
+    y1: &'a [P<E, W>; ix::N],
+    f1: &'a [P<E, W>; ix::N],
+    h: P<E, W>,
+    kf: P<E, W>,
+    phi: P<E, W>,
+    span: P<E, W>,
+    guard: usize,
+}
+
+impl<E: Element, const W: usize> Guard<E, W> for OnPass<'_, E, W> {
+    #[inline(always)]
+    fn at(&self, theta: P<E, W>) -> P<E, W> {
+        let yt = dense(self.y0, self.f0, self.y1, self.f1, self.h, theta);
+        let ut = self
+            .group
+            .controls_at(self.kf, self.phi + theta * self.span);
+        self.group.guards(self.r, &yt, ut.normal)[self.guard]
+    }
+}
+
 /// The root θ ∈ [0, 1] of a guard over a pass, from g(0) inside (> 0) and g(1)
 /// past the threshold (see `ended`), by a fixed number of Illinois
 /// (modified regula falsi) iterations: each keeps a bracket [a, b] with g(a)
@@ -1363,7 +1582,7 @@ fn dense<E: Element, const W: usize>(
 /// lanes without a bracket get garbage the caller discards.
 #[inline(always)]
 fn illinois<E: Element, const W: usize>(
-    g: impl Fn(P<E, W>) -> P<E, W>,
+    g: &impl Guard<E, W>,
     g_start: P<E, W>,
     g_end: P<E, W>,
     strict: Mask<E, W>,
@@ -1378,7 +1597,7 @@ fn illinois<E: Element, const W: usize>(
         let denom = ga - gb;
         let secant = a + ga * (b - a) / denom;
         let x = P::select(denom.gt(zero), secant.clamp(a, b), half * (a + b));
-        let gx = g(x);
+        let gx = g.at(x);
         let past = (strict & gx.lt(zero)) | (!strict & gx.le(zero));
         ga = P::select(past & side.lt(zero), half * ga, ga);
         gb = P::select(!past & side.gt(zero), half * gb, gb);
@@ -1392,7 +1611,7 @@ fn illinois<E: Element, const W: usize>(
     let two = P::from_f64(2.0);
     let step = P::select(denom.gt(zero), two * ga * (b - a) / denom, zero);
     let x = (a + step).clamp(a, b);
-    let gx = g(x);
+    let gx = g.at(x);
     let past = (strict & gx.lt(zero)) | (!strict & gx.le(zero));
     // A strict guard (< 0 past) that evaluates to exactly 0 at a is at its root.
     P::select(past, x, P::select(ga.eq(zero), a, b))
@@ -1550,7 +1769,7 @@ mod tests {
                     let (y0, f0, y1, fe) = (lift(w), lift(k1), lift(w1), lift(f(w1)));
                     let g = |th: P1| dense(&y0, &f0, &y1, &fe, P1::from_f64(h), th)[0];
                     let no = Mask::splat(false);
-                    let theta = illinois(g, P1::from_f64(w), P1::from_f64(w1), no).0[0];
+                    let theta = illinois(&g, P1::from_f64(w), P1::from_f64(w1), no).0[0];
                     break t + theta * h;
                 }
                 t += h;
@@ -1573,14 +1792,14 @@ mod tests {
     fn illinois_finds_roots_at_and_inside_the_step_end() {
         let no = Mask::<f64, 1>::splat(false);
         let at_end = illinois(
-            |th: P1| P1::from_f64(1.0) - th,
+            &|th: P1| P1::from_f64(1.0) - th,
             P1::from_f64(1.0),
             P1::from_f64(0.0),
             no,
         );
         assert_eq!(at_end.0[0], 1.0);
         let g = |th: P1| P1::from_f64(0.25) - th;
-        let inside = illinois(g, P1::from_f64(0.25), P1::from_f64(-0.75), no);
+        let inside = illinois(&g, P1::from_f64(0.25), P1::from_f64(-0.75), no);
         assert!((inside.0[0] - 0.25).abs() <= 1e-15, "{:?}", inside);
     }
 

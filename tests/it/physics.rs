@@ -321,6 +321,30 @@ fn every_instruction_set_gives_the_same_bits() {
     }
 }
 
+/// A cap that names no instruction set (a typo) is bad input: exit 2 with
+/// the variable and the value named, before anything is written.
+#[test]
+fn an_unknown_instruction_set_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let spec =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper-upshift-bbd.toml");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_shiftsweep"))
+        .args(["sweep", spec.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .args(["--backend", "cpu", "--quiet"])
+        .env(lockstep::ISA_ENV, "avx3")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("SHIFTSWEEP_ISA=\"avx3\"") && stderr.contains("avx2"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
 /// A pressure too low for μ_s·N to reach the reaction torque: `no_lock`, with
 /// the responses still reported, from every integrator.
 #[test]
