@@ -345,9 +345,10 @@ impl Isa {
     ///
     /// The x86_64 baseline (SSE2) takes one lane: it has no fused
     /// multiply-add, so every `mul_add` is a software fma call per lane
-    /// whatever the group, and SSE2-wide groups (37 f32 runs/s against 900
-    /// for AVX2 on the EPYC) would cost two more compiled instances of the
-    /// step loop for a processor that rarely exists. Elsewhere (NEON has
+    /// whatever the group: on the EPYC under `SHIFTSWEEP_ISA=baseline`, 44
+    /// f32 runs/s in groups of 1 against 37 in groups of 4 (AVX2: 558–1,039),
+    /// and SSE2-wide groups would cost two more compiled instances of the
+    /// step loop. Elsewhere (NEON has
     /// FMA) it fills its 16-byte register.
     pub fn lanes(self, precision: Precision) -> usize {
         let bytes = match precision {
@@ -1175,15 +1176,12 @@ impl<E: Element, const W: usize> Group<E, W> {
         let mut phi = zero;
         let mut u = *u0;
         let mut trial = Some(first);
-        // An opaque bound keeps this a loop: one copy of its large body, not
-        // a copy per pass peeled or unrolled (compile time and code size).
-        let passes = std::hint::black_box(PASSES);
-        for pass in 0..passes {
+        for pass in 0..PASSES {
             let active = phi.lt(one);
             if !active.any() {
                 break;
             }
-            let last = pass == passes - 1;
+            let last = pass == PASSES - 1;
             let r = Regime {
                 mode: self.s.mode,
                 owc: self.s.owc,
@@ -1239,11 +1237,9 @@ impl<E: Element, const W: usize> Group<E, W> {
                     span: stop - phi,
                     guard: 0,
                 };
-                // A loop the compiler keeps (an opaque bound: one copy of the
-                // large, rarely taken body instead of one per guard), over
-                // the guards some lane crossed (theta stays `never` in the
-                // others, as the select below would leave it).
-                for i in 0..std::hint::black_box(GUARDS) {
+                // Only the guards some lane crossed (theta stays `never` in
+                // the others, as the select below would leave it).
+                for i in 0..GUARDS {
                     if !crossed[i].any() {
                         continue;
                     }
@@ -1529,6 +1525,8 @@ trait Guard<E: Element, const W: usize> {
     fn at(&self, theta: P<E, W>) -> P<E, W>;
 }
 
+/// Closures as guards, for the tests of [`illinois`].
+#[cfg(test)]
 impl<E: Element, const W: usize, F: Fn(P<E, W>) -> P<E, W>> Guard<E, W> for F {
     #[inline(always)]
     fn at(&self, theta: P<E, W>) -> P<E, W> {
