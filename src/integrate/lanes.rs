@@ -327,6 +327,20 @@ impl<E: Element, const W: usize> Pack<E, W> {
     }
 }
 
+/// `*dst = value` as one whole-register store, for a pack or mask updated
+/// from itself (`acc.max(x)`, `select(m, x, acc)`, `acc | m`). LLVM 22 folds
+/// store(select(m, x, load p), p) into a masked store, which on AVX2 is
+/// `vmaskmovps`: microcoded on AMD Zen 1–3, 14 cycles each on the EPYC here
+/// against 1.5 for a plain store (llvm-project #213195, fixed after LLVM 22
+/// by #214187). The compiler fence between the load and the store is a side
+/// effect on the store's chain, so the fold does not apply; it emits no
+/// instruction and changes no bits.
+#[inline(always)]
+pub fn store<T>(value: T, dst: &mut T) {
+    std::sync::atomic::compiler_fence(std::sync::atomic::Ordering::SeqCst);
+    *dst = value;
+}
+
 impl<E: Element, const W: usize> Mask<E, W> {
     /// The lane for `b`: all ones or all zeros.
     #[inline(always)]

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use seq_macro::seq;
 
 use super::consts::{KINKS, RunConsts};
-use super::lanes::{Element, Mask, Pack};
+use super::lanes::{Element, Mask, Pack, store};
 use crate::metrics::{
     Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET, windows_of,
 };
@@ -921,7 +921,8 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn sample(&mut self, grid: &Grid, k: usize, s: &[P<E, W>; sig::N]) {
         let a = &mut self.acc;
         let omega_e = s[sig::ENGINE_SPEED];
-        a.overspeed = a.overspeed | omega_e.gt(self.c.overspeed) | omega_e.lt(P::from_f64(0.0));
+        let over = omega_e.gt(self.c.overspeed) | omega_e.lt(P::from_f64(0.0));
+        store(a.overspeed | over, &mut a.overspeed);
         let inv_dt = P::from_f64(1.0 / grid.dt);
         for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
             if k < k0 || k > k1 {
@@ -940,19 +941,22 @@ impl<E: Element, const W: usize> Group<E, W> {
             } else {
                 seq!(i in 0..11 {
                     if band[i] {
-                        a.max[w][i] = a.max[w][i].max(s[i]);
-                        a.min[w][i] = a.min[w][i].min(s[i]);
+                        store(a.max[w][i].max(s[i]), &mut a.max[w][i]);
+                        store(a.min[w][i].min(s[i]), &mut a.min[w][i]);
                     }
                     if rate[i] {
-                        a.rate[w][i] = a.rate[w][i].max((s[i] - a.prev[i]).abs() * inv_dt);
+                        let r = (s[i] - a.prev[i]).abs() * inv_dt;
+                        store(a.rate[w][i].max(r), &mut a.rate[w][i]);
                     }
                 });
             }
-            seq!(i in 0..11 {
-                if band[i] {
-                    a.last[w][i] = s[i];
-                }
-            });
+            if k == k1 {
+                seq!(i in 0..11 {
+                    if band[i] {
+                        a.last[w][i] = s[i];
+                    }
+                });
+            }
         }
         if k == grid.windows[0].1 {
             a.mode_at_up_end = self.s.mode;
@@ -960,7 +964,13 @@ impl<E: Element, const W: usize> Group<E, W> {
         if k == grid.windows[1].1 {
             a.delta_at_down_end = self.s.y[ix::DELTA];
         }
-        a.prev = *s;
+        // The previous sample, of the signals whose rate some window keeps.
+        let rate = &grid.record.rate;
+        seq!(i in 0..11 {
+            if rate[0][i] | rate[1][i] {
+                a.prev[i] = s[i];
+            }
+        });
     }
 
     /// One RK4 (sub)step of step k from fraction φ to `stop` (h = (stop − φ)·dt)
@@ -1144,7 +1154,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         seq!(i in 0..11 {
             finite = finite & sub.y[i].is_finite();
         });
-        self.acc.non_finite = self.acc.non_finite | !finite;
+        store(self.acc.non_finite | !finite, &mut self.acc.non_finite);
         self.s.y = sub.y;
         if E::COMPENSATED {
             self.s.carry = sub.carry;
@@ -1354,7 +1364,8 @@ impl<E: Element, const W: usize> Group<E, W> {
         seq!(i in 0..11 {
             finite = finite & yn[i].is_finite();
         });
-        self.acc.non_finite = self.acc.non_finite | (active & !finite);
+        let failed = self.acc.non_finite | (active & !finite);
+        store(failed, &mut self.acc.non_finite);
 
         self.record(
             grid,
@@ -1368,11 +1379,11 @@ impl<E: Element, const W: usize> Group<E, W> {
             at,
         );
         seq!(i in 0..11 {
-            self.s.y[i] = P::select(active, yn[i], self.s.y[i]);
-            self.s.carry[i] = P::select(active, carry[i], self.s.carry[i]);
+            store(P::select(active, yn[i], self.s.y[i]), &mut self.s.y[i]);
+            store(P::select(active, carry[i], self.s.carry[i]), &mut self.s.carry[i]);
         });
-        self.s.mode = P::select(active, new_mode, mode);
-        self.s.owc = P::select(active, owc, r.owc);
+        store(P::select(active, new_mode, mode), &mut self.s.mode);
+        store(P::select(active, owc, r.owc), &mut self.s.owc);
     }
 
     /// Event metrics: the first located time (k + φ)·dt in each window, kept
@@ -1386,8 +1397,9 @@ impl<E: Element, const W: usize> Group<E, W> {
             for (e, &happened) in happened.iter().enumerate() {
                 let cur = self.acc.events[w][e];
                 let first = happened & inside & cur.eq(unset);
-                self.acc.events[w][e] = P::select(first, kf, cur);
-                self.acc.event_frac[w][e] = P::select(first, at, self.acc.event_frac[w][e]);
+                store(P::select(first, kf, cur), &mut self.acc.events[w][e]);
+                let frac = P::select(first, at, self.acc.event_frac[w][e]);
+                store(frac, &mut self.acc.event_frac[w][e]);
             }
         }
     }
