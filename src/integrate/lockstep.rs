@@ -1274,7 +1274,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             self.add_energy(grid, k, end.energy, active);
             self.switch(grid, k, &r, active, at, &end, fired);
             self.next_kinks(kink_here & at.ge(stop));
-            u = select_controls(active, &end.u1, &u);
+            store(select_controls(active, &end.u1, &u), &mut u);
             phi = P::select(active, at, phi);
         }
         // Kinks of this step left over when the passes ran out.

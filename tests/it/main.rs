@@ -8,6 +8,7 @@ mod cli;
 mod cli_fit;
 mod cli_gpu;
 mod cli_optimize;
+mod codegen;
 mod gpu;
 mod map;
 mod objectives;
