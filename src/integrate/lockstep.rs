@@ -348,8 +348,7 @@ impl Isa {
     /// whatever the group: on the EPYC under `SHIFTSWEEP_ISA=baseline`, 44
     /// f32 runs/s in groups of 1 against 37 in groups of 4 (AVX2: 558–1,039),
     /// and SSE2-wide groups would cost two more compiled instances of the
-    /// step loop. Elsewhere (NEON has
-    /// FMA) it fills its 16-byte register.
+    /// step loop. Elsewhere (NEON has FMA) it fills its 16-byte register.
     pub fn lanes(self, precision: Precision) -> usize {
         let bytes = match precision {
             Precision::F32 => 4,
