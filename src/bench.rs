@@ -1,5 +1,7 @@
 //! `bench`: the throughput of backends on one plan, in runs per second and RK4
-//! lane-steps per second (runs × steps / wall time).
+//! lane-steps per second (runs × steps / wall time), over one or more timed
+//! repetitions: on a shared machine whose load changes from second to second
+//! the median and the best of several say more than any one.
 
 use std::time::Instant;
 
@@ -28,7 +30,8 @@ pub fn points(plan: &SweepPlan, n: usize, seed: u64) -> Vec<Model> {
         .collect()
 }
 
-/// One backend's timing.
+/// One backend's timing: `wall_s`, `runs_per_s` and `steps_per_s` are the
+/// median repetition's, `best_runs_per_s` the fastest one's.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Timing {
     pub backend: String,
@@ -39,22 +42,38 @@ pub struct Timing {
     pub wall_s: f64,
     pub runs_per_s: f64,
     pub steps_per_s: f64,
+    pub best_runs_per_s: f64,
+    /// Every repetition's wall time, in the order they ran.
+    pub walls_s: Vec<f64>,
 }
 
-/// Times `backend` on `models` recording `record` (as a sweep does), after a
-/// warm-up batch of a few runs (pipeline compilation, thread start-up) that
-/// is not counted.
+/// Times `backend` on `models` recording `record` (as a sweep does),
+/// `repeat` times (at least once), after a warm-up batch of a few runs
+/// (pipeline compilation, thread start-up) that is not counted.
 pub fn time(
     backend: &dyn Backend,
     models: &[Model],
     record: &Record,
+    repeat: usize,
     progress: &dyn Fn(f64),
 ) -> Timing {
     backend.run_recording(&models[..models.len().min(64)], record, &|_| {});
-    let start = Instant::now();
-    let out = backend.run_recording(models, record, progress);
-    let wall_s = start.elapsed().as_secs_f64();
-    assert_eq!(out.len(), models.len());
+    let repeat = repeat.max(1);
+    let walls_s: Vec<f64> = (0..repeat)
+        .map(|i| {
+            let start = Instant::now();
+            let out = backend.run_recording(models, record, &|f| {
+                progress((i as f64 + f) / repeat as f64)
+            });
+            assert_eq!(out.len(), models.len());
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    let mut sorted = walls_s.clone();
+    sorted.sort_by(f64::total_cmp);
+    // The median of an even count: the slower of the middle two (a
+    // repetition that was measured, not an average of two).
+    let wall_s = sorted[repeat / 2];
     let steps = models[0].params.steps();
     Timing {
         backend: backend.name().to_string(),
@@ -65,5 +84,7 @@ pub fn time(
         wall_s,
         runs_per_s: models.len() as f64 / wall_s,
         steps_per_s: (models.len() * steps) as f64 / wall_s,
+        best_runs_per_s: models.len() as f64 / sorted[0],
+        walls_s,
     }
 }

@@ -54,6 +54,16 @@ pub struct Args {
     runs: Option<usize>,
     #[arg(long, value_enum, default_value = "all")]
     backend: BenchBackend,
+    /// Times each backend N times on the same runs and reports the median
+    /// and the best (a shared machine's load changes between repetitions).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value = "1",
+        value_parser = at_least::<1>,
+        conflicts_with = "work_precision"
+    )]
+    repeat: usize,
     /// The GPU adapter whose name contains NAME; also SHIFTSWEEP_ADAPTER.
     #[arg(long, value_name = "NAME")]
     adapter: Option<String>,
@@ -108,11 +118,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     for b in &backends {
         eprintln!("bench: {}", runs_line(&plan.name, runs, b.as_ref()));
         let record = Record::of(&plan.responses);
-        let t = bench::time(b.as_ref(), &models, &record, &|_| {});
-        eprintln!(
-            "bench: {}: {:.3} s, {:.0} runs/s, {:.3e} steps/s",
-            t.backend, t.wall_s, t.runs_per_s, t.steps_per_s
-        );
+        let t = bench::time(b.as_ref(), &models, &record, args.repeat, &|_| {});
+        if args.repeat == 1 {
+            eprintln!(
+                "bench: {}: {:.3} s, {:.0} runs/s, {:.3e} steps/s",
+                t.backend, t.wall_s, t.runs_per_s, t.steps_per_s
+            );
+        } else {
+            eprintln!(
+                "bench: {}: median of {} {:.3} s, {:.0} runs/s (best {:.0}), {:.3e} steps/s",
+                t.backend, args.repeat, t.wall_s, t.runs_per_s, t.best_runs_per_s, t.steps_per_s
+            );
+        }
         timings.push(t);
     }
     if args.json {

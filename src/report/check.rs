@@ -59,7 +59,8 @@ pub fn validation_table(v: &Validation) -> String {
     out
 }
 
-/// One row per backend: runs/s and RK4 lane-steps/s.
+/// One row per backend: runs/s (the median repetition's and the best) and
+/// RK4 lane-steps/s (the median's).
 pub fn bench_table(t: &[Timing]) -> String {
     let mut rows = vec![vec![
         "backend".to_string(),
@@ -67,6 +68,7 @@ pub fn bench_table(t: &[Timing]) -> String {
         "runs".into(),
         "wall s".into(),
         "runs/s".into(),
+        "best".into(),
         "steps/s".into(),
         "device".into(),
     ]];
@@ -77,6 +79,7 @@ pub fn bench_table(t: &[Timing]) -> String {
             x.runs.to_string(),
             format!("{:.3}", x.wall_s),
             format!("{:.0}", x.runs_per_s),
+            format!("{:.0}", x.best_runs_per_s),
             format!("{:.3e}", x.steps_per_s),
             x.adapter.clone(),
         ]);

@@ -277,3 +277,43 @@ fn bench_reports_both_backends() {
     let o = shiftsweep(&["bench", "--runs", "0"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `--repeat N`: N timed repetitions of the same runs, the median's figures in
+/// `wall_s`, `runs_per_s` and `steps_per_s`, the fastest's in
+/// `best_runs_per_s`, every wall time in `walls_s`.
+#[test]
+fn bench_repeats_report_the_median_and_the_best() {
+    let o = shiftsweep(&[
+        "bench",
+        "--backend",
+        "cpu",
+        "--runs",
+        "8",
+        "--repeat",
+        "3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = &t.as_array().unwrap()[0];
+    let mut walls: Vec<f64> = r["walls_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_f64().unwrap())
+        .collect();
+    assert_eq!(walls.len(), 3, "{r}");
+    walls.sort_by(f64::total_cmp);
+    let f = |key: &str| r[key].as_f64().unwrap();
+    assert_eq!(f("wall_s"), walls[1], "{r}");
+    assert_eq!(f("runs_per_s"), 8.0 / walls[1], "{r}");
+    assert_eq!(f("steps_per_s"), 8.0 * 60000.0 / walls[1], "{r}");
+    assert_eq!(f("best_runs_per_s"), 8.0 / walls[0], "{r}");
+    for bad in [
+        &["bench", "--repeat", "0"][..],
+        &["bench", "--repeat", "2", "--work-precision"],
+    ] {
+        let o = shiftsweep(bad);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
+    }
+}
