@@ -293,7 +293,8 @@ fn run_traced<E: Element>(model: &Model, trace: &mut dyn FnMut(usize, &[f64; sig
     let grid = Grid::of(std::slice::from_ref(model)).expect("one run shares its own grid");
     let mut sched = g.controls(0);
     for k in 0..grid.steps {
-        let signals = g.step(&grid, k, &mut sched);
+        let flat = g.flat(P::from_f64(k as f64));
+        let signals = g.step(&grid, k, &mut sched, flat);
         trace(k, &signals.map(|s| s.0[0].to_f64()));
     }
     let signals = g.final_sample(&grid);
@@ -1115,9 +1116,16 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// step is taken in passes (see [`PASSES`]), each ending at the earliest of
     /// a located switch, the lane's next schedule kink and the step end, with
     /// the switch applied where it ends. `u0` holds the controls at t_k on
-    /// entry and at t_(k+1) on return. Returns the signals sampled at t_k.
+    /// entry and at t_(k+1) on return; `flat`: step k is flat in every lane
+    /// ([`Group::flat`]). Returns the signals sampled at t_k.
     #[inline(always)]
-    fn step(&mut self, grid: &Grid, k: usize, u0: &mut Controls<E, W>) -> [P<E, W>; sig::N] {
+    fn step(
+        &mut self,
+        grid: &Grid,
+        k: usize,
+        u0: &mut Controls<E, W>,
+        flat: bool,
+    ) -> [P<E, W>; sig::N] {
         let zero = P::from_f64(0.0);
         let one = P::from_f64(1.0);
         let kf = P::from_f64(k as f64);
@@ -1131,7 +1139,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         // The first pass, to the lane's kink in this step or the step end.
         let kink_here = self.s.next_kink.eq(kf);
         let stop = P::select(kink_here, self.s.next_kink_frac, one);
-        let sub = self.rk4(kf, zero, stop, dt, &y, &self.s.carry, &r, u0, self.flat(kf));
+        let sub = self.rk4(kf, zero, stop, dt, &y, &self.s.carry, &r, u0, flat);
         self.sample(grid, k, &sub.signals);
         let g1 = self.guards(&r, &sub.y, sub.u1.normal);
         let crossed = Self::crossed(&r, &g1);
@@ -1424,7 +1432,14 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn advance(&mut self, grid: &Grid, k0: usize, k1: usize) {
         let mut u = self.controls(k0);
         for k in k0..k1 {
-            self.step(grid, k, &mut u);
+            let flat = self.flat(P::from_f64(k as f64));
+            if !splits_flat_steps::<E>() {
+                self.step(grid, k, &mut u, flat);
+            } else if flat {
+                self.step(grid, k, &mut u, true);
+            } else {
+                self.step(grid, k, &mut u, false);
+            }
         }
     }
 
@@ -1464,6 +1479,19 @@ impl<E: Element, const W: usize> Group<E, W> {
         }
         .outcome(grid.dt, E::PRECISION, &grid.record)
     }
+}
+
+/// Whether the step loop gives a step that is flat in every lane
+/// ([`Group::flat`]) a body of its own (`step` inlined with `flat` known),
+/// compiled without the controls' evaluation and its merges. Same bits
+/// either way. Measured in ABBA rounds of 512-run `bench --backend cpu` on
+/// the 2-core AVX2 EPYC: f64 medians +4 to +11 % over five sets of 8–12
+/// rounds (bests +8 to +14 %; callgrind: 1,398 → 1,342 instructions a
+/// step), f32 −4 to +3 % (its instruction count unchanged); so only f64 has
+/// the second body, and the f32 step loop stays one body.
+#[inline(always)]
+fn splits_flat_steps<E: Element>() -> bool {
+    matches!(E::PRECISION, Precision::F64)
 }
 
 /// Whether (k + φ)·dt, φ ∈ [0, 1], lies in the window of samples k0..=k1.
