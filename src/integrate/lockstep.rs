@@ -1432,10 +1432,16 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn advance(&mut self, grid: &Grid, k0: usize, k1: usize) {
         let mut u = self.controls(k0);
         for k in k0..k1 {
-            let flat = self.flat(P::from_f64(k as f64));
-            if !splits_flat_steps::<E>() {
-                self.step(grid, k, &mut u, flat);
-            } else if flat {
+            // A step flat in every lane gets a body of its own: `step`
+            // inlined with `flat` a constant, without the controls'
+            // evaluation and the merges that choose between them and the
+            // start's. Same bits. Measured in ABBA rounds of `bench --backend
+            // cpu` on the 2-core AVX2 EPYC: f64 medians +4 to +11 % over five
+            // sets of 6–12 rounds (bests +8 to +14 %; callgrind: 1,398 →
+            // 1,342 instructions a step), f32 +6 to +11 % over three sets of
+            // 10 on a quiet host (bests +6 to +9 %; −4 and +3 % in medians,
+            // +5 and +6 % in bests, on a loaded one).
+            if self.flat(P::from_f64(k as f64)) {
                 self.step(grid, k, &mut u, true);
             } else {
                 self.step(grid, k, &mut u, false);
@@ -1479,19 +1485,6 @@ impl<E: Element, const W: usize> Group<E, W> {
         }
         .outcome(grid.dt, E::PRECISION, &grid.record)
     }
-}
-
-/// Whether the step loop gives a step that is flat in every lane
-/// ([`Group::flat`]) a body of its own (`step` inlined with `flat` known),
-/// compiled without the controls' evaluation and its merges. Same bits
-/// either way. Measured in ABBA rounds of 512-run `bench --backend cpu` on
-/// the 2-core AVX2 EPYC: f64 medians +4 to +11 % over five sets of 8–12
-/// rounds (bests +8 to +14 %; callgrind: 1,398 → 1,342 instructions a
-/// step), f32 −4 to +3 % (its instruction count unchanged); so only f64 has
-/// the second body, and the f32 step loop stays one body.
-#[inline(always)]
-fn splits_flat_steps<E: Element>() -> bool {
-    matches!(E::PRECISION, Precision::F64)
 }
 
 /// Whether (k + φ)·dt, φ ∈ [0, 1], lies in the window of samples k0..=k1.
