@@ -1435,12 +1435,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             // A step flat in every lane gets a body of its own: `step`
             // inlined with `flat` a constant, without the controls'
             // evaluation and the merges that choose between them and the
-            // start's. Same bits. Measured in ABBA rounds of `bench --backend
-            // cpu` on the 2-core AVX2 EPYC: f64 medians +4 to +11 % over five
-            // sets of 6–12 rounds (bests +8 to +14 %; callgrind: 1,398 →
-            // 1,342 instructions a step), f32 +6 to +11 % over three sets of
-            // 10 on a quiet host (bests +6 to +9 %; −4 and +3 % in medians,
-            // +5 and +6 % in bests, on a loaded one).
+            // start's. Same bits; 4–11 % faster in both precisions on the
+            // AVX2 EPYC (DESIGN.md, performance notes).
             if self.flat(P::from_f64(k as f64)) {
                 self.step(grid, k, &mut u, true);
             } else {
