@@ -1435,8 +1435,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             // A step flat in every lane gets a body of its own: `step`
             // inlined with `flat` a constant, without the controls'
             // evaluation and the merges that choose between them and the
-            // start's. Same bits; 4–11 % faster in both precisions on the
-            // AVX2 EPYC (DESIGN.md, performance notes).
+            // start's. Same bits, and faster in both precisions on the AVX2
+            // EPYC (DESIGN.md, performance notes).
             if self.flat(P::from_f64(k as f64)) {
                 self.step(grid, k, &mut u, true);
             } else {
