@@ -680,9 +680,6 @@ struct Regime<E, const W: usize> {
 struct Sub<E, const W: usize> {
     y: [P<E, W>; ix::N],
     carry: [P<E, W>; ix::N],
-    /// The derivative and the signals at the start.
-    f0: [P<E, W>; ix::N],
-    signals: [P<E, W>; sig::N],
     /// The controls at the end.
     u1: Controls<E, W>,
     /// ∫ μ_d·N·|ω_R2| dt over the (sub)step where m ≠ 0 (MODEL.md §9).
@@ -991,6 +988,30 @@ impl<E: Element, const W: usize> Group<E, W> {
         u0: &Controls<E, W>,
         flat: bool,
     ) -> Sub<E, W> {
+        let (f1, signals) = self.rhs(u0, y, r);
+        let stage1 = (&f1, &signals);
+        self.rk4_from(kf, phi, stop, dt, y, carry, r, u0, stage1, flat)
+    }
+
+    /// [`Group::rk4`] from its first stage's derivatives and signals,
+    /// `rhs(u0, y, r)`, evaluated by the caller: the step loop samples
+    /// the signals before the other stages, so that they are not live
+    /// through them.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn rk4_from(
+        &self,
+        kf: P<E, W>,
+        phi: P<E, W>,
+        stop: P<E, W>,
+        dt: P<E, W>,
+        y: &[P<E, W>; ix::N],
+        carry: &[P<E, W>; ix::N],
+        r: &Regime<E, W>,
+        u0: &Controls<E, W>,
+        (f1, signals): (&[P<E, W>; ix::N], &[P<E, W>; sig::N]),
+        flat: bool,
+    ) -> Sub<E, W> {
         let zero = P::from_f64(0.0);
         let two = P::from_f64(2.0);
         let span = stop - phi;
@@ -1001,7 +1022,6 @@ impl<E: Element, const W: usize> Group<E, W> {
         // μ_d·N·|ω_R2| = |τ_f·ω_R2| while slipping.
         let slip = |s: &[P<E, W>; sig::N]| slip_power(slipping, s);
 
-        let (f1, signals) = self.rhs(u0, y, r);
         let (u_half, u1) = if flat {
             (*u0, *u0)
         } else {
@@ -1010,16 +1030,16 @@ impl<E: Element, const W: usize> Group<E, W> {
                 self.controls_at(kf, stop),
             )
         };
-        let (f2, s2) = self.rhs(&u_half, &axpy(y, &f1, half), r);
+        let (f2, s2) = self.rhs(&u_half, &axpy(y, f1, half), r);
         let (f3, s3) = self.rhs(&u_half, &axpy(y, &f2, half), r);
         // f1 + 2(f2 + f3) and its energy twin, summed before the last stage
         // (the same operations in the same order as summing at the end, so
         // the same bits) so that f2 and f3 need not live through it.
-        let mut inner = f1;
+        let mut inner = *f1;
         seq!(i in 0..11 {
             inner[i] = two.mul_add(f2[i] + f3[i], f1[i]);
         });
-        let inner_energy = slip(&signals) + two * (slip(&s2) + slip(&s3));
+        let inner_energy = slip(signals) + two * (slip(&s2) + slip(&s3));
         let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
         // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation where
         // the precision needs it (Element::COMPENSATED; the carry stays 0 in f64).
@@ -1045,8 +1065,6 @@ impl<E: Element, const W: usize> Group<E, W> {
         Sub {
             y: yn,
             carry: cn,
-            f0: f1,
-            signals,
             u1,
             energy,
         }
@@ -1139,18 +1157,20 @@ impl<E: Element, const W: usize> Group<E, W> {
         // The first pass, to the lane's kink in this step or the step end.
         let kink_here = self.s.next_kink.eq(kf);
         let stop = P::select(kink_here, self.s.next_kink_frac, one);
-        let sub = self.rk4(kf, zero, stop, dt, &y, &self.s.carry, &r, u0, flat);
-        self.sample(grid, k, &sub.signals);
+        let (f1, signals) = self.rhs(u0, &y, &r);
+        self.sample(grid, k, &signals);
+        let carry = &self.s.carry;
+        let sub = self.rk4_from(kf, zero, stop, dt, &y, carry, &r, u0, (&f1, &signals), flat);
         let g1 = self.guards(&r, &sub.y, sub.u1.normal);
         let crossed = Self::crossed(&r, &g1);
         if !(kink_here | crossed[0] | crossed[1] | crossed[2]).any() {
             // No switch and no kink in any lane: the step as it stands.
             self.commit(grid, k, &sub);
             *u0 = sub.u1;
-            return sub.signals;
+            return signals;
         }
         dispatch::passes(self, grid, k, u0, sub);
-        sub.signals
+        signals
     }
 
     /// A step with no switch or kink in any lane: its end is the new state.
@@ -1238,6 +1258,10 @@ impl<E: Element, const W: usize> Group<E, W> {
                 [Mask::splat(false); GUARDS]
             };
             if !last && (crossed[0] | crossed[1] | crossed[2]).any() {
+                // The slopes at both ends, again: the start's as the pass's
+                // first stage had it (same inputs, same bits), not carried
+                // through the step loop's fast path.
+                let (f_start, _) = self.rhs(&u, &y, &r);
                 let (f_end, _) = self.rhs(&sub.u1, &sub.y, &r);
                 let h = (stop - phi) * dt;
                 let mut theta = [never; GUARDS];
@@ -1245,7 +1269,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                     group: self,
                     r: &r,
                     y0: &y,
-                    f0: &sub.f0,
+                    f0: &f_start,
                     y1: &sub.y,
                     f1: &f_end,
                     h,
