@@ -362,13 +362,11 @@ fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
 }
 
 // One RK4 (sub)step from fraction φ to `stop` of step k: the end, the
-// derivative and signals at the start, the controls at the end, and the slip
-// energy ∫ μ_d·N·|ω_R2| dt where m ≠ 0 (MODEL.md §9).
+// controls at the end, and the slip energy ∫ μ_d·N·|ω_R2| dt where m ≠ 0
+// (MODEL.md §9).
 struct Sub {
     y: array<real, 11>,
     carry: array<real, 11>,
-    f0: array<real, 11>,
-    sg: array<real, 11>,
     u1: Controls,
     energy: real,
 }
@@ -379,13 +377,19 @@ fn slip(sg: array<real, 11>, slipping: bool) -> real {
 }
 
 fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, flat: bool) -> Sub {
+    return rk4_from(kf, phi, stop, y, carry_in, r, u0, rhs(u0, y, r), flat);
+}
+
+// `rk4` from its first stage e1 = rhs(u0, y, r), evaluated by the caller:
+// `step` samples its signals before the other stages (the CPU twin's
+// `rk4_from`), so that they are not live through them.
+fn rk4_from(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, e1: Eval, flat: bool) -> Sub {
     let span_ = stop - phi;
     let h = span_ * H;
     let half = 0.5 * h;
     let sixth = (1.0 / 6.0) * h;
     let slipping = r.mode != 0.0;
 
-    let e1 = rhs(u0, y, r);
     var u_half = u0;
     var u1 = u0;
     if !flat {
@@ -411,8 +415,6 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
         out.y[i] = y[i] + inc;
         out.carry[i] = inc - (out.y[i] - y[i] * one);
     }
-    out.f0 = e1.d;
-    out.sg = e1.sg;
     out.u1 = u1;
     out.energy = sixth * (slip(e1.sg, slipping) + 2.0 * (slip(e2.sg, slipping) + slip(e3.sg, slipping)) + slip(e4.sg, slipping));
     return out;
@@ -483,9 +485,9 @@ fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: arra
 }
 
 // Guard i of a pass at θ on its dense output.
-fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, sub: Sub, f1: array<real, 11>, theta: real) -> real {
+fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, f0: array<real, 11>, sub: Sub, f1: array<real, 11>, theta: real) -> real {
     let h = (stop - phi) * H;
-    let yt = dense(y0, sub.f0, sub.y, f1, h, theta);
+    let yt = dense(y0, f0, sub.y, f1, h, theta);
     let ut = controls_at(kf, phi + theta * (stop - phi));
     return guards(r, yt, ut.normal)[i];
 }
@@ -493,7 +495,7 @@ fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 
 // The root θ ∈ [0, 1] of guard i over a pass by Illinois iterations and a
 // last step past the root (the CPU twin's `illinois`): the earliest point
 // known past the threshold.
-fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, sub: Sub, f1: array<real, 11>, g_start: real, g_end: real) -> real {
+fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, f0: array<real, 11>, sub: Sub, f1: array<real, 11>, g_start: real, g_end: real) -> real {
     let strict = strict_of(r, i);
     var a: real = 0.0;
     var b: real = 1.0;
@@ -504,7 +506,7 @@ fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 
         let denom = ga - gb;
         let secant = a + ga * (b - a) / denom;
         let x = select(0.5 * (a + b), min(max(secant, a), b), denom > 0.0);
-        let gx = guard_at(i, r, kf, phi, stop, y0, sub, f1, x);
+        let gx = guard_at(i, r, kf, phi, stop, y0, f0, sub, f1, x);
         let past = ended(gx, strict);
         ga = select(ga, 0.5 * ga, past && side < 0.0);
         gb = select(gb, 0.5 * gb, !past && side > 0.0);
@@ -518,7 +520,7 @@ fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 
     let denom = ga - gb;
     let step = select(0.0, 2.0 * ga * (b - a) / denom, denom > 0.0);
     let x = min(max(a + step, a), b);
-    let gx = guard_at(i, r, kf, phi, stop, y0, sub, f1, x);
+    let gx = guard_at(i, r, kf, phi, stop, y0, f0, sub, f1, x);
     // A strict guard that evaluates to exactly 0 at a is at its root.
     return select(select(b, a, ga == 0.0), x, ended(gx, strict));
 }
@@ -645,6 +647,9 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
         if last {
             fired = cr;
         } else if cr[0] || cr[1] || cr[2] {
+            // The slopes at both ends; the start's again, as the pass's first
+            // stage had it, not carried through the fast path (the twin's).
+            let f0 = rhs(u, y, r).d;
             let f1 = rhs(sub.u1, sub.y, r).d;
             var theta = array<real, 3>(2.0, 2.0, 2.0);
             for (var i = 0u; i < GUARDS; i++) {
@@ -653,7 +658,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
                     if ended(g0[i], strict_of(r, i)) {
                         theta[i] = 0.0;
                     } else {
-                        theta[i] = illinois(i, r, kf, phi, stop, y, sub, f1, g0[i], g1[i]);
+                        theta[i] = illinois(i, r, kf, phi, stop, y, f0, sub, f1, g0[i], g1[i]);
                     }
                 }
             }
@@ -697,8 +702,9 @@ fn step(k: u32, u0: Controls) -> Controls {
     // The first pass, to the run's kink in this step or the step end.
     let kink_here = next_kink == kf;
     let stop = select(real(1.0), next_kink_frac, kink_here);
-    let sub = rk4(kf, 0.0, stop, y, s.carry, r, u0, flat(kf));
-    sample(k, sub.sg);
+    let e1 = rhs(u0, y, r);
+    sample(k, e1.sg);
+    let sub = rk4_from(kf, 0.0, stop, y, s.carry, r, u0, e1, flat(kf));
     let g1 = guards(r, sub.y, sub.u1.normal);
     let cr = crossed(r, g1);
     if !(kink_here || cr[0] || cr[1] || cr[2]) {
