@@ -376,14 +376,10 @@ fn slip(sg: array<real, 11>, slipping: bool) -> real {
     return select(0.0, abs(sg[SIG_FRICTION_TORQUE] * sg[SIG_RING2_SPEED]), slipping);
 }
 
-fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, flat: bool) -> Sub {
-    return rk4_from(kf, phi, stop, y, carry_in, r, u0, rhs(u0, y, r), flat);
-}
-
-// `rk4` from its first stage e1 = rhs(u0, y, r), evaluated by the caller:
-// `step` samples its signals before the other stages (the CPU twin's
-// `rk4_from`), so that they are not live through them.
-fn rk4_from(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, e1: Eval, flat: bool) -> Sub {
+// One RK4 (sub)step from its first stage e1 = rhs(u0, y, r), evaluated by
+// the caller: `step` samples its signals before the other stages (the CPU
+// twin's `rk4`), so that they are not live through them.
+fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, e1: Eval, flat: bool) -> Sub {
     let span_ = stop - phi;
     let h = span_ * H;
     let half = 0.5 * h;
@@ -629,7 +625,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
         if pass_ix == 0u {
             sub = first;
         } else {
-            sub = rk4(kf, phi, stop, y, s.carry, r, u, false);
+            sub = rk4(kf, phi, stop, y, s.carry, r, u, rhs(u, y, r), false);
         }
         let g0 = guards(r, y, u.normal);
         let g1 = guards(r, sub.y, sub.u1.normal);
@@ -667,7 +663,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
                 fired[i] = theta[i] == earliest;
             }
             let at_event = phi + earliest * (stop - phi);
-            end = rk4(kf, phi, at_event, y, s.carry, r, u, false);
+            end = rk4(kf, phi, at_event, y, s.carry, r, u, rhs(u, y, r), false);
             at = at_event;
         }
         add_energy(k, end.energy);
@@ -704,7 +700,7 @@ fn step(k: u32, u0: Controls) -> Controls {
     let stop = select(real(1.0), next_kink_frac, kink_here);
     let e1 = rhs(u0, y, r);
     sample(k, e1.sg);
-    let sub = rk4_from(kf, 0.0, stop, y, s.carry, r, u0, e1, flat(kf));
+    let sub = rk4(kf, 0.0, stop, y, s.carry, r, u0, e1, flat(kf));
     let g1 = guards(r, sub.y, sub.u1.normal);
     let cr = crossed(r, g1);
     if !(kink_here || cr[0] || cr[1] || cr[2]) {

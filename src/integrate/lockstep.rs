@@ -597,7 +597,8 @@ mod dispatch {
                     r: &Regime<E, W>,
                     u0: &Controls<E, W>,
                 ) -> Sub<E, W> {
-                    g.rk4(kf, phi, stop, dt, y, &g.s.carry, r, u0, false)
+                    let (f1, signals) = g.rhs(u0, y, r);
+                    g.rk4(kf, phi, stop, dt, y, &g.s.carry, r, u0, (&f1, &signals), false)
                 }
 
                 $(#[target_feature(enable = $features)])?
@@ -971,35 +972,15 @@ impl<E: Element, const W: usize> Group<E, W> {
     }
 
     /// One RK4 (sub)step of step k from fraction φ to `stop` (h = (stop − φ)·dt)
-    /// in the held regimes `r`, with the slip energy as a quadrature component.
-    /// `flat`: the controls are constant over the step ([`Group::flat`]), so
-    /// u0 serves every stage.
+    /// in the held regimes `r`, with the slip energy as a quadrature component,
+    /// from its first stage's derivatives and signals, `rhs(u0, y, r)`,
+    /// evaluated by the caller: the step loop samples the signals before the
+    /// other stages, so that they are not live through them. `flat`: the
+    /// controls are constant over the step ([`Group::flat`]), so u0 serves
+    /// every stage.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn rk4(
-        &self,
-        kf: P<E, W>,
-        phi: P<E, W>,
-        stop: P<E, W>,
-        dt: P<E, W>,
-        y: &[P<E, W>; ix::N],
-        carry: &[P<E, W>; ix::N],
-        r: &Regime<E, W>,
-        u0: &Controls<E, W>,
-        flat: bool,
-    ) -> Sub<E, W> {
-        let (f1, signals) = self.rhs(u0, y, r);
-        let stage1 = (&f1, &signals);
-        self.rk4_from(kf, phi, stop, dt, y, carry, r, u0, stage1, flat)
-    }
-
-    /// [`Group::rk4`] from its first stage's derivatives and signals,
-    /// `rhs(u0, y, r)`, evaluated by the caller: the step loop samples
-    /// the signals before the other stages, so that they are not live
-    /// through them.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn rk4_from(
         &self,
         kf: P<E, W>,
         phi: P<E, W>,
@@ -1160,7 +1141,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let (f1, signals) = self.rhs(u0, &y, &r);
         self.sample(grid, k, &signals);
         let carry = &self.s.carry;
-        let sub = self.rk4_from(kf, zero, stop, dt, &y, carry, &r, u0, (&f1, &signals), flat);
+        let sub = self.rk4(kf, zero, stop, dt, &y, carry, &r, u0, (&f1, &signals), flat);
         let g1 = self.guards(&r, &sub.y, sub.u1.normal);
         let crossed = Self::crossed(&r, &g1);
         if !(kink_here | crossed[0] | crossed[1] | crossed[2]).any() {
