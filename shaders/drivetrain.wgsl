@@ -15,7 +15,8 @@
 // name in `batch` (one copy for the batch) or, for a member that varies
 // across the batch, in `pr` (this invocation's copy; the kink lists are read
 // where used, from `per_run[run]`). `RunState` keeps only the accumulators of the
-// responses the batch records, and `sample_windows` takes those samples.
+// responses the batch records, `sample_windows` takes those samples and
+// `switch_windows` the signals on both sides of a switch.
 
 // The grid every run of a batch shares (pipeline-overridable constants).
 override STEPS: u32;
@@ -353,6 +354,8 @@ fn sample(k: u32, sg: array<real, 11>) {
 
 //@generated sample_windows
 
+//@generated switch_windows
+
 fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
     var out: array<real, 11>;
     for (var i = 0u; i < N; i++) {
@@ -544,7 +547,7 @@ fn record(k: u32, happened: array<bool, 4>, at: real) {
 
 // The end of a pass at fraction `at` of step k (the CPU twin's `switch`): §8
 // in order (clamp δ, the switches that fired, the finiteness check), then the
-// event metrics.
+// signals on both sides of a switch (§9) and the event metrics.
 fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
     let mode = r.mode;
     // The one-way clutch: separate, release (onto δ = 0), engage, reload.
@@ -589,6 +592,15 @@ fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
     carry[OMEGA_S] = select(carry[OMEGA_S], 0.0, keep);
     carry[OMEGA_C] = select(carry[OMEGA_C], 0.0, keep);
     check_finite(yn);
+
+    // The signals on both sides of the switch, for the extremes and rates of
+    // §9: before it in the regimes r at the pass end, after it in the new
+    // ones at the switched state.
+    if fired[0] || fired[1] || fired[2] {
+        let before = rhs(end.u1, end.y, r).sg;
+        let after = rhs(end.u1, yn, Regime(new_mode, owc)).sg;
+        switch_windows(k, at, before, after);
+    }
 
     record(k, array<bool, 4>(lock, unlock, engage, release), at);
     s.y = yn;

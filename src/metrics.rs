@@ -281,7 +281,8 @@ pub struct SignalSummary {
     pub last: f64,
     pub max: f64,
     pub min: f64,
-    /// max |y_k − y_(k−1)|/dt over steps with both samples in the window.
+    /// max |y_k − y_(k−1) − J_k|/dt over steps with both samples in the
+    /// window, J_k the signal's jumps at the switches inside the step.
     pub peak_rate: f64,
 }
 
@@ -310,6 +311,14 @@ pub struct WindowSummary {
     pub events: [Option<f64>; 4],
     pub clutch_energy: f64,
 }
+
+/// Where every integrator starts a window's y_max (at −EXTREME_START) and
+/// y_min (at +EXTREME_START): the largest finite f32, beyond any signal that
+/// is finite in f32. The extremes start there rather than at the window's
+/// first sample because a switch located at the window's start, before that
+/// sample is taken, counts too (MODEL.md §9). The kernel's host writes the
+/// same start (`gpu::layout`).
+pub const EXTREME_START: f64 = f32::MAX as f64;
 
 /// An event the lockstep twins have not seen yet; a step index otherwise.
 /// The same marker in the CPU twin and the WGSL kernel (`UNSET`, checked by
@@ -535,18 +544,30 @@ impl Outcome {
 #[derive(Clone, Debug)]
 pub struct Accumulator {
     windows: [(usize, usize); 2],
+    /// The windows [t0, t1], s: where a switch counts.
+    times: [[f64; 2]; 2],
     dt: f64,
+    /// The previous sample, plus the jumps at the switches since (§9).
     prev: [f64; sig::N],
     pub summaries: [WindowSummary; 2],
 }
 
 impl Accumulator {
     pub fn new(p: &Params) -> Accumulator {
+        let start = SignalSummary {
+            max: -EXTREME_START,
+            min: EXTREME_START,
+            ..SignalSummary::default()
+        };
         Accumulator {
             windows: windows_of(p),
+            times: [p.window_up, p.window_down],
             dt: p.dt,
             prev: [0.0; sig::N],
-            summaries: [WindowSummary::default(); 2],
+            summaries: [WindowSummary {
+                signals: [start; sig::N],
+                ..WindowSummary::default()
+            }; 2],
         }
     }
 
@@ -564,18 +585,11 @@ impl Accumulator {
             }
             for (s, &v) in self.summaries[w].signals.iter_mut().zip(y) {
                 if k == k0 {
-                    *s = SignalSummary {
-                        first: v,
-                        last: v,
-                        max: v,
-                        min: v,
-                        peak_rate: 0.0,
-                    };
-                } else {
-                    s.max = s.max.max(v);
-                    s.min = s.min.min(v);
-                    s.last = v;
+                    s.first = v;
                 }
+                s.max = s.max.max(v);
+                s.min = s.min.min(v);
+                s.last = v;
             }
             if k > k0 {
                 for (s, (&v, &u)) in self.summaries[w]
@@ -588,6 +602,31 @@ impl Accumulator {
             }
         }
         self.prev = *y;
+    }
+
+    /// Takes a switch located at time t (MODEL.md §9): every signal's
+    /// one-sided values there, `before` the switch is applied and `after`,
+    /// into the extremes of each window holding t, and its jump after −
+    /// before out of the rate of the step that holds it (subtracted from the
+    /// next sample's difference by adding it to the previous sample).
+    pub fn switch(&mut self, t: f64, before: &[f64; sig::N], after: &[f64; sig::N]) {
+        for w in 0..2 {
+            let [t0, t1] = self.times[w];
+            if t < t0 || t > t1 {
+                continue;
+            }
+            for (s, (&b, &a)) in self.summaries[w]
+                .signals
+                .iter_mut()
+                .zip(before.iter().zip(after))
+            {
+                s.max = s.max.max(b.max(a));
+                s.min = s.min.min(b.min(a));
+            }
+        }
+        for (p, (&b, &a)) in self.prev.iter_mut().zip(before.iter().zip(after)) {
+            *p += a - b;
+        }
     }
 }
 
@@ -659,6 +698,48 @@ mod tests {
         assert_eq!(s.overshoot(), 2.0);
         let s = band(0.0, 1.0, 1.0, 0.0);
         assert_eq!(s.overshoot(), 0.0);
+    }
+
+    /// A signal that rises at 4/s, drops by 1.5 at a switch at t = 0.45 s and
+    /// rises at 1/s after it, sampled at dt = 0.1 s over the window [0, 1]:
+    /// y_max is the value just before the switch (1.8, between samples 1.6
+    /// and 0.35), and the step that holds the jump has its own rate,
+    /// (0.35 − 1.6 − (−1.5))/0.1 = 2.5, not 12.5.
+    #[test]
+    fn a_jump_between_samples_counts_at_its_instant() {
+        let p = Params {
+            dt: 0.1,
+            t_end: 1.0,
+            window_up: [0.0, 1.0],
+            window_down: [0.0, 1.0],
+            ..Params::default()
+        };
+        let (t_e, drop) = (0.45, 1.5);
+        let y = |t: f64| {
+            if t < t_e {
+                4.0 * t
+            } else {
+                4.0 * t_e - drop + (t - t_e)
+            }
+        };
+        let mut acc = Accumulator::new(&p);
+        for k in 0..=10 {
+            let t = k as f64 * 0.1;
+            if k == 5 {
+                let before = [4.0 * t_e; sig::N];
+                acc.switch(t_e, &before, &[4.0 * t_e - drop; sig::N]);
+            }
+            acc.sample(k, &[y(t); sig::N]);
+        }
+        let s = acc.summaries[0].signals[0];
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(s.max, 1.8) && close(s.min, 0.0), "{s:?}");
+        // overshoot = y_max − max(y_first, y_last) = 1.8 − 0.85.
+        assert!(close(s.overshoot(), 0.95), "{s:?}");
+        assert!(close(s.metric(Metric::PeakToPeak), 1.8), "{s:?}");
+        // The rise before the switch, 4/s, is the fastest.
+        assert!(close(s.peak_rate, 4.0), "{s:?}");
+        assert_eq!(acc.summaries[1].signals[0], s);
     }
 
     #[test]

@@ -95,7 +95,7 @@ pub fn validate(
         .enumerate()
         .map(|(k, m)| {
             (
-                budget::shifts(m, &got[k], &want[k], false),
+                budget::shifts(m, &got[k], &want[k]),
                 budget::rate_bounds(m, &want[k]),
             )
         })

@@ -11,7 +11,9 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::integrate::consts::RunConsts;
 use crate::integrate::lockstep::{Grid, OWC_LOADED};
-use crate::metrics::{Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET};
+use crate::metrics::{
+    EXTREME_START, Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET,
+};
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
 
@@ -118,13 +120,18 @@ impl StateLayout {
     }
 
     /// The initial state of a run (MODEL.md §5): at rest in the low gear,
-    /// m = −1, accumulators unset.
+    /// m = −1, accumulators unset, the extremes at ∓[`EXTREME_START`].
     pub fn initial(&self, m: &Model) -> Vec<f64> {
         let mut v = vec![0.0; self.elements()];
         let y = self.offset("y");
         v[y..y + ix::N].copy_from_slice(&m.derived.initial_state(&m.params));
         v[self.offset("mode")] = -1.0;
         v[self.offset("owc")] = OWC_LOADED;
+        let b = self.bands.len();
+        let max = self.offset("max");
+        v[max..max + b].fill(-EXTREME_START);
+        let min = self.offset("min");
+        v[min..min + b].fill(EXTREME_START);
         let e = self.offset("events");
         v[e..e + 8].fill(UNSET);
         v[self.offset("mode_at_up_end")] = NOT_SAMPLED;

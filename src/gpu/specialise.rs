@@ -54,6 +54,7 @@ pub fn source(precision: Precision, variant: &Variant) -> String {
             Some("RunState") => out += &wgsl_struct("RunState", state.members()),
             Some("PerRun") => out += &per_run(&variant.varying),
             Some("sample_windows") => out += &sample_windows(&state),
+            Some("switch_windows") => out += &switch_windows(&state),
             Some(other) => panic!("drivetrain.wgsl: unknown generated part `{other}`"),
             None => {
                 out += line;
@@ -161,18 +162,9 @@ fn sample_windows(state: &StateLayout) -> String {
             WINDOWS[w]
         );
         for &(j, i) in &bands {
-            let _ = writeln!(
-                s,
-                "            s.first[{j}] = sg[{i}];\n            s.max[{j}] = sg[{i}];\n            s.min[{j}] = sg[{i}];"
-            );
+            let _ = writeln!(s, "            s.first[{j}] = sg[{i}];");
         }
         s += "        } else {\n";
-        for &(j, i) in &bands {
-            let _ = writeln!(
-                s,
-                "            s.max[{j}] = max(s.max[{j}], sg[{i}]);\n            s.min[{j}] = min(s.min[{j}], sg[{i}]);"
-            );
-        }
         for &(j, i) in &rates {
             let _ = writeln!(
                 s,
@@ -181,12 +173,56 @@ fn sample_windows(state: &StateLayout) -> String {
         }
         s += "        }\n";
         for &(j, i) in &bands {
+            let _ = writeln!(
+                s,
+                "        s.max[{j}] = max(s.max[{j}], sg[{i}]);\n        s.min[{j}] = min(s.min[{j}], sg[{i}]);"
+            );
+        }
+        for &(j, i) in &bands {
             let _ = writeln!(s, "        s.last[{j}] = sg[{i}]; // {}", SIGNAL_NAMES[i]);
         }
         s += "    }\n";
     }
     for (j, &(_, i)) in state.rates.iter().enumerate() {
         let _ = writeln!(s, "    s.prev[{j}] = sg[{i}];");
+    }
+    s + "}\n"
+}
+
+/// `switch_windows(k, at, before, after)`: the signals on both sides of a
+/// switch located at (k + at)·dt into the extremes of the kept bands of each
+/// window holding it, and its jump out of every kept rate's previous sample,
+/// straight-line. The arithmetic is the twin's `Group::sample_switch`.
+fn switch_windows(state: &StateLayout) -> String {
+    let bounds = ["UP", "DOWN"];
+    let mut s = String::from(
+        "// The signals on both sides of a switch at (k + at)·dt, for the recorded\n\
+         // bands and peak rates.\n\
+         fn switch_windows(k: u32, at: real, before: array<real, 11>, after: array<real, 11>) {\n",
+    );
+    for (w, bound) in bounds.iter().enumerate() {
+        let bands = slots(&state.bands, w);
+        if bands.is_empty() {
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "    // {}\n    if in_window(k, vec2<u32>({bound}_K0, {bound}_K1), at) {{",
+            WINDOWS[w]
+        );
+        for &(j, i) in &bands {
+            let _ = writeln!(
+                s,
+                "        s.max[{j}] = max(s.max[{j}], max(before[{i}], after[{i}]));\n        s.min[{j}] = min(s.min[{j}], min(before[{i}], after[{i}]));"
+            );
+        }
+        s += "    }\n";
+    }
+    for (j, &(_, i)) in state.rates.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "    s.prev[{j}] = s.prev[{j}] + (after[{i}] - before[{i}]);"
+        );
     }
     s + "}\n"
 }
@@ -228,5 +264,8 @@ mod tests {
         assert!(text.contains("s.prev[0] = sg[2];"));
         assert!(!text.contains("DOWN_K0"));
         assert!(!text.contains("s.max["));
+        let text = switch_windows(&StateLayout::of(&record));
+        assert!(text.contains("s.prev[0] = s.prev[0] + (after[2] - before[2]);"));
+        assert!(!text.contains("in_window"));
     }
 }

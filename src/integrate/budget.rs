@@ -32,12 +32,13 @@
 //!    2·|ẏ|·δ; a peak rate differences two samples over dt, 2·|ẏ|·δ/dt; the
 //!    clutch energy by the slip power over δ. |ẏ| is bounded by the signal's
 //!    own peak rate in the f64 run (for τ_f and ω_R2, which have no peak rate,
-//!    through λ's and the planetary's coefficients: `rate_bounds`). Where a
-//!    lock or unlock moved across a sample time, the friction torque, which
-//!    jumps there, has that sample on the other side of its jump: its
-//!    extremes may move by the jump, at most (μ_s + μ_d)·N_max. Event
-//!    times themselves are allowed one step: a crossing so slow that
-//!    ε_g/|ġ| exceeds dt is the one case this budget leaves open.
+//!    through λ's and the planetary's coefficients: `rate_bounds`). The
+//!    extremes include the signals' one-sided values at every switch
+//!    (MODEL.md §9), so a signal that jumps there (the friction torque at a
+//!    lock or unlock) moves by |ẏ|·δ too, whether or not the switch crossed
+//!    a sample time, and a peak rate has the jumps taken out. Event times
+//!    themselves are allowed one step: a crossing so slow that ε_g/|ġ|
+//!    exceeds dt is the one case this budget leaves open.
 
 use crate::metrics::{EventMetric, Metric, Outcome, Response, WINDOWS, catalogue};
 use crate::model::Model;
@@ -119,36 +120,24 @@ pub fn rate_bounds(m: &Model, high: &Outcome) -> [f64; sig::N] {
 
 /// How far the located switches moved between two outcomes of one run, per
 /// window (this window's events and earlier windows'): the largest shift of an
-/// event time, s, and whether a shift crossed a sample time (then the friction
-/// torque, which jumps at lock and unlock, has one sample on the other side of
-/// its jump).
+/// event time, s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Shift {
     pub by: [f64; 2],
-    pub across_sample: [bool; 2],
 }
 
 /// How far switches moved by `shift` can move `response` (effect 3), with the
-/// signals' rate bounds `rates` ([`rate_bounds`]). Where a lock or unlock moved
-/// across a sample, the friction torque's extremes may also move by its jump
-/// there, at most (μ_s + μ_d)·N_max (|λ| ≤ μ_s·N on one side, μ_d·N on the other).
+/// signals' rate bounds `rates` ([`rate_bounds`]).
 pub fn moved(m: &Model, response: Response, rates: &[f64; sig::N], shift: &Shift) -> f64 {
     let w = response.window();
     let by = shift.by[w];
     let p = &m.params;
     let n_max = crate::model::schedule::normal_capacity(p, p.pressure_max);
     match response {
-        Response::Signal { signal, metric, .. } => {
-            let jump = if signal == sig::FRICTION_TORQUE && shift.across_sample[w] {
-                (p.mu_static + p.mu_dynamic) * n_max
-            } else {
-                0.0
-            };
-            match metric {
-                Metric::Overshoot | Metric::PeakToPeak => 2.0 * (rates[signal] * by + jump),
-                Metric::PeakRate => 2.0 * rates[signal] * by / p.dt,
-            }
-        }
+        Response::Signal { signal, metric, .. } => match metric {
+            Metric::Overshoot | Metric::PeakToPeak => 2.0 * rates[signal] * by,
+            Metric::PeakRate => 2.0 * rates[signal] * by / p.dt,
+        },
         Response::Event {
             event: EventMetric::ClutchEnergy,
             ..
@@ -188,13 +177,11 @@ pub fn f32_tolerance(m: &Model, response: Response, value: f64, moved: f64) -> f
 }
 
 /// The [`Shift`] between two outcomes of one run: an event on one side only
-/// counts as a whole step across a sample, and so does every window where
-/// `assume_shifted`.
-pub fn shifts(m: &Model, low: &Outcome, high: &Outcome, assume_shifted: bool) -> Shift {
+/// counts as a whole step.
+pub fn shifts(m: &Model, low: &Outcome, high: &Outcome) -> Shift {
     let dt = m.params.dt;
     let mut shift = Shift {
-        by: [if assume_shifted { dt } else { 0.0 }; WINDOWS.len()],
-        across_sample: [assume_shifted; WINDOWS.len()],
+        by: [0.0; WINDOWS.len()],
     };
     for (r, (a, b)) in catalogue()
         .iter()
@@ -203,14 +190,13 @@ pub fn shifts(m: &Model, low: &Outcome, high: &Outcome, assume_shifted: bool) ->
         if let Response::Event { window, event } = *r
             && event != EventMetric::ClutchEnergy
         {
-            let (by, across) = match (a, b) {
-                (Some(x), Some(y)) => ((x - y).abs(), (x / dt).floor() != (y / dt).floor()),
-                (None, None) => (0.0, false),
-                _ => (dt, true),
+            let by = match (a, b) {
+                (Some(x), Some(y)) => (x - y).abs(),
+                (None, None) => 0.0,
+                _ => dt,
             };
             for w in window..WINDOWS.len() {
                 shift.by[w] = shift.by[w].max(by);
-                shift.across_sample[w] |= across;
             }
         }
     }
@@ -229,17 +215,6 @@ pub struct Violation {
 /// Checks an f32 outcome against the f64 outcome of the same run: same status,
 /// same responses present, every difference within [`f32_tolerance`].
 pub fn check(m: &Model, low: &Outcome, high: &Outcome) -> Result<(), Vec<Violation>> {
-    check_with(m, low, high, false)
-}
-
-/// [`check`], granting every window the allowance of a switch moved by a
-/// whole step when `assume_shifted`.
-pub fn check_with(
-    m: &Model,
-    low: &Outcome,
-    high: &Outcome,
-    assume_shifted: bool,
-) -> Result<(), Vec<Violation>> {
     let cat = catalogue();
     let mut bad = Vec::new();
     if low.status != high.status {
@@ -250,7 +225,7 @@ pub fn check_with(
             tolerance: 0.0,
         });
     }
-    let shifted = shifts(m, low, high, assume_shifted);
+    let shifted = shifts(m, low, high);
     let rates = rate_bounds(m, high);
     for (r, (a, b)) in cat.iter().zip(low.responses.iter().zip(&high.responses)) {
         let ok = match (a, b) {

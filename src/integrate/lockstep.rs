@@ -26,7 +26,8 @@ use seq_macro::seq;
 use super::consts::{KINKS, RunConsts};
 use super::lanes::{Element, Mask, Pack, store};
 use crate::metrics::{
-    Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET, windows_of,
+    EXTREME_START, Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET,
+    windows_of,
 };
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
@@ -74,6 +75,7 @@ struct Accumulators<E: Element, const W: usize> {
     max: [[Pack<E, W>; sig::N]; 2],
     min: [[Pack<E, W>; sig::N]; 2],
     rate: [[Pack<E, W>; sig::N]; 2],
+    /// The previous sample, plus the jumps at the switches since (§9).
     prev: [Pack<E, W>; sig::N],
     /// lock, unlock, engage, release: the first located time (k + φ)·dt in
     /// the window at which each happened, as the step index k (a whole
@@ -719,8 +721,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             acc: Accumulators {
                 first: zero,
                 last: zero,
-                max: zero,
-                min: zero,
+                max: [[Pack::splat(E::from_f64(-EXTREME_START)); sig::N]; 2],
+                min: [[Pack::splat(E::from_f64(EXTREME_START)); sig::N]; 2],
                 rate: zero,
                 prev: [Pack::default(); sig::N],
                 events: [[unset; 4]; 2],
@@ -932,22 +934,24 @@ impl<E: Element, const W: usize> Group<E, W> {
                 seq!(i in 0..11 {
                     if band[i] {
                         a.first[w][i] = s[i];
-                        a.max[w][i] = s[i];
-                        a.min[w][i] = s[i];
                     }
                 });
             } else {
                 seq!(i in 0..11 {
-                    if band[i] {
-                        store(a.max[w][i].max(s[i]), &mut a.max[w][i]);
-                        store(a.min[w][i].min(s[i]), &mut a.min[w][i]);
-                    }
                     if rate[i] {
                         let r = (s[i] - a.prev[i]).abs() * inv_dt;
                         store(a.rate[w][i].max(r), &mut a.rate[w][i]);
                     }
                 });
             }
+            // The extremes start beyond any signal (EXTREME_START), so that
+            // a switch located before the window's first sample counts.
+            seq!(i in 0..11 {
+                if band[i] {
+                    store(a.max[w][i].max(s[i]), &mut a.max[w][i]);
+                    store(a.min[w][i].min(s[i]), &mut a.min[w][i]);
+                }
+            });
             if k == k1 {
                 seq!(i in 0..11 {
                     if band[i] {
@@ -1302,7 +1306,8 @@ impl<E: Element, const W: usize> Group<E, W> {
 
     /// The end of a pass at fraction `at` of step k, in the lanes `active`:
     /// §8 in order (clamp δ, the switches that `fired`, the finiteness
-    /// check), then the event metrics at (k, at).
+    /// check), then the signals on both sides of a switch (§9) and the event
+    /// metrics at (k, at).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn switch(
@@ -1379,6 +1384,20 @@ impl<E: Element, const W: usize> Group<E, W> {
         let failed = self.acc.non_finite | (active & !finite);
         store(failed, &mut self.acc.non_finite);
 
+        // The signals on both sides of the switch, for the extremes and
+        // rates of §9: before it in the regimes r at the pass end, after it
+        // in the new ones at the switched state.
+        let switched = active & (fired[0] | fired[1] | fired[2]);
+        if switched.any() {
+            let (_, before) = self.rhs(&end.u1, &end.y, r);
+            let after_r = Regime {
+                mode: new_mode,
+                owc,
+            };
+            let (_, after) = self.rhs(&end.u1, &yn, &after_r);
+            self.sample_switch(grid, k, at, switched, &before, &after);
+        }
+
         self.record(
             grid,
             k,
@@ -1396,6 +1415,43 @@ impl<E: Element, const W: usize> Group<E, W> {
         });
         store(P::select(active, new_mode, mode), &mut self.s.mode);
         store(P::select(active, owc, r.owc), &mut self.s.owc);
+    }
+
+    /// Takes a switch located at (k + at)·dt in the lanes `switched` (§9): the
+    /// kept signals' one-sided values `before` and `after` it into the
+    /// extremes of each window holding it, and its jump after − before out of
+    /// the step's rate, by adding it to the previous sample.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn sample_switch(
+        &mut self,
+        grid: &Grid,
+        k: usize,
+        at: P<E, W>,
+        switched: Mask<E, W>,
+        before: &[P<E, W>; sig::N],
+        after: &[P<E, W>; sig::N],
+    ) {
+        let a = &mut self.acc;
+        for (w, &(k0, k1)) in grid.windows.iter().enumerate() {
+            let band = &grid.record.band[w];
+            let inside = switched & in_window(k, k0, k1, at);
+            seq!(i in 0..11 {
+                if band[i] {
+                    let hi = a.max[w][i].max(before[i].max(after[i]));
+                    let lo = a.min[w][i].min(before[i].min(after[i]));
+                    store(P::select(inside, hi, a.max[w][i]), &mut a.max[w][i]);
+                    store(P::select(inside, lo, a.min[w][i]), &mut a.min[w][i]);
+                }
+            });
+        }
+        let rate = &grid.record.rate;
+        seq!(i in 0..11 {
+            if rate[0][i] | rate[1][i] {
+                let less = a.prev[i] + (after[i] - before[i]);
+                store(P::select(switched, less, a.prev[i]), &mut a.prev[i]);
+            }
+        });
     }
 
     /// Event metrics: the first located time (k + φ)·dt in each window, kept

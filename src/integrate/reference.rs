@@ -3,8 +3,9 @@
 //! event location of the mode switches (MODEL.md §8), stepping exactly onto
 //! every lock, unlock, one-way-clutch regime change and schedule kink.
 //! Signals are sampled from the dense output on the same grid t_k = k·dt as the
-//! lockstep integrator; the clutch energy and the energy ledger are integrated
-//! as quadratures.
+//! lockstep integrator, and on both sides of every switch it steps onto
+//! (MODEL.md §9); the clutch energy and the energy ledger are integrated as
+//! quadratures.
 
 // Index loops over windows and state components follow MODEL.md.
 #![allow(clippy::needless_range_loop)]
@@ -249,7 +250,8 @@ pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample
     let mut stop_ix = 0;
 
     // Emits the grid samples in (t_a, t_b] (and t = 0) from a step's dense output.
-    let mut emit = |step: &Step,
+    let mut emit = |acc: &mut Accumulator,
+                    step: &Step,
                     upto: f64,
                     r: Regime,
                     projection_loss: f64,
@@ -318,7 +320,7 @@ pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample
         k: [fy; 7],
         err: 0.0,
     };
-    emit(&start, 0.0, r, 0.0, &mut flags, &mut next_k);
+    emit(&mut acc, &start, 0.0, r, 0.0, &mut flags, &mut next_k);
 
     while t < t_end {
         while stop_ix < stops.len() && stops[stop_ix] <= t {
@@ -378,7 +380,15 @@ pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample
         } else {
             t_new
         };
-        emit(&st, t_done, r, projection_loss, &mut flags, &mut next_k);
+        emit(
+            &mut acc,
+            &st,
+            t_done,
+            r,
+            projection_loss,
+            &mut flags,
+            &mut next_k,
+        );
         t = t_done;
         y = st.y1;
 
@@ -451,6 +461,8 @@ pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample
                 ),
             };
             r = new_r;
+            // The signals' one-sided values at the switch (MODEL.md §9).
+            acc.switch(te, &e.signals, &int.eval(te, &y, r).signals);
             events.push(Event { t: te, kind });
             let slot = match kind {
                 EventKind::Lock => Some(0),

@@ -9,6 +9,7 @@ mod cli_fit;
 mod cli_gpu;
 mod cli_optimize;
 mod codegen;
+mod continuity;
 mod gpu;
 mod map;
 mod objectives;
