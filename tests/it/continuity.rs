@@ -204,7 +204,7 @@ fn no_response_jumps_in_fine_scans() {
 /// The f64 kernel (lavapipe in CI) over the p_max scan, which moves both the
 /// lock and the unlock: the responses of the signals that jump or kink at a
 /// switch (τ_f, T_in, ω_R2) without a jump under one refinement, and at every
-/// point within the f64 budget of the CPU twin's (so the kernel's are the
+/// point within `gpu::f64_twin_tolerance` of the CPU twin's (so the kernel's are the
 /// twin's continuous ones, to rounding; `gpu::f64_kernel_matches_twin`
 /// checks every response). Fewer runs than the twin's test: lavapipe runs
 /// the f64 kernel at some 40 runs/s.
@@ -234,27 +234,15 @@ fn no_response_jumps_on_the_kernel() {
     let xs = points(scan.1, scan.2, POINTS);
     let models: Vec<Model> = xs.iter().map(|&x| at(scan.0, x)).collect();
     let twin = lockstep::run(&models, Precision::F64).unwrap();
-    // The f32 budget scaled to f64's unit roundoff, plus what that leaves
-    // out: f64 sums its updates without compensation
-    // (`Element::COMPENSATED`), so a state drifts by up to N·u of its scale
-    // over the N steps of a run (6.7e-12 at 1 ms), and so may a signal's
-    // extreme, by N·u·C_s (the scaled budget's drift is relative to the
-    // response's value, which for an overshoot is far below its signal's).
-    let scale = f64::EPSILON / f64::from(f32::EPSILON);
     let cat = catalogue();
     for ((m, a), b) in models.iter().zip(&got).zip(&twin) {
-        let drift = m.params.steps() as f64 * f64::EPSILON / 2.0;
-        let c = budget::condition_scales(m);
         for (r, (x, y)) in cat.iter().zip(a.responses.iter().zip(&b.responses)) {
             if !switching(&r.name()) {
                 continue;
             }
             match (x, y) {
                 (Some(x), Some(y)) => {
-                    let Response::Signal { signal, .. } = *r else {
-                        unreachable!("only signals' responses are compared")
-                    };
-                    let tol = budget::f32_tolerance(m, *r, *y, 0.0) * scale + drift * c[signal];
+                    let tol = crate::gpu::f64_twin_tolerance(m, *r, *y);
                     assert!((x - y).abs() <= tol, "{}: {x} vs {y}", r.name());
                 }
                 _ => assert_eq!(x, y, "{}", r.name()),

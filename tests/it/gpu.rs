@@ -11,7 +11,7 @@ use shiftsweep::gpu::layout::{Member, StateLayout, Varying};
 use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request, Variant, source};
 use shiftsweep::integrate::consts::RunConsts;
 use shiftsweep::integrate::{Precision, budget, lockstep};
-use shiftsweep::metrics::{Outcome, Record, Status};
+use shiftsweep::metrics::{Metric, Outcome, Record, Response, Status};
 use shiftsweep::model::{Model, Params};
 use shiftsweep::sweep::SweepPlan;
 
@@ -439,8 +439,35 @@ fn split_batch_equals_one_batch() {
     assert_eq!(split, whole);
 }
 
-/// The f64 kernel (where the adapter has SHADER_F64) against the f64 CPU twin:
-/// the f32 budget with f64's unit roundoff (× 2⁻²⁹), event times included.
+/// How far two f64 lockstep runs of one model may differ in `response`
+/// (value `value`) when their roundings differ (the CPU twin fuses its
+/// multiply-adds, the kernel's driver may not): the f32 budget at f64's unit
+/// roundoff (× 2⁻²⁹), plus what that leaves out. f64 sums its updates
+/// without compensation (`Element::COMPENSATED`), so a state drifts by up
+/// to N·u of its scale over the N steps of a run (6.7e-12 at 1 ms), and so
+/// may a signal's extreme, by N·u·C_s (the scaled budget's drift is
+/// relative to the response's value, for an overshoot far below its
+/// signal's); a rate by that over dt.
+pub fn f64_twin_tolerance(m: &Model, response: Response, value: f64) -> f64 {
+    let scaled =
+        budget::f32_tolerance(m, response, value, 0.0) * f64::EPSILON / f64::from(f32::EPSILON);
+    let drift = m.params.steps() as f64 * f64::EPSILON / 2.0;
+    match response {
+        Response::Signal { signal, metric, .. } => {
+            let c = budget::condition_scales(m)[signal];
+            let per = if metric == Metric::PeakRate {
+                m.params.dt
+            } else {
+                1.0
+            };
+            scaled + drift * c / per
+        }
+        Response::Event { .. } => scaled,
+    }
+}
+
+/// The f64 kernel (where the adapter has SHADER_F64) against the f64 CPU twin,
+/// within [`f64_twin_tolerance`], event times included.
 #[test]
 fn f64_kernel_matches_twin() {
     let Some(g) = gpu(Precision::F64) else { return };
@@ -448,13 +475,12 @@ fn f64_kernel_matches_twin() {
     let k = g.run(&models, &|_| {});
     let twin = lockstep::run(&models, Precision::F64).unwrap();
     let cat = shiftsweep::metrics::catalogue();
-    let scale = f64::EPSILON / f64::from(f32::EPSILON);
     for ((m, a), b) in models.iter().zip(&k).zip(&twin) {
         assert_eq!(a.status, b.status);
         for (r, (x, y)) in cat.iter().zip(a.responses.iter().zip(&b.responses)) {
             match (x, y, r) {
                 (Some(x), Some(y), _) => {
-                    let tol = budget::f32_tolerance(m, *r, *y, 0.0) * scale;
+                    let tol = f64_twin_tolerance(m, *r, *y);
                     assert!(
                         (x - y).abs() <= tol,
                         "{}: {x} vs {y} (tolerance {tol:e})",
