@@ -29,7 +29,7 @@
 //!   is 1e-3).
 
 use shiftsweep::backend::Backend;
-use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request};
+use shiftsweep::gpu::GpuLockstep;
 use shiftsweep::integrate::{Precision, budget, lockstep};
 use shiftsweep::metrics::{Metric, Outcome, Response, Status, catalogue, response_index};
 use shiftsweep::model::{Model, Params};
@@ -210,17 +210,8 @@ fn no_response_jumps_in_fine_scans() {
 /// the f64 kernel at some 40 runs/s.
 #[test]
 fn no_response_jumps_on_the_kernel() {
-    let kernel = match shiftsweep::gpu::adapter::choose(Request::Gpu, None, Precision::F64) {
-        Ok(a) => Kernel::new(a, Precision::F64).expect("the adapter opens"),
-        Err(AdapterError::None) => {
-            crate::common::skip_gpu("no Vulkan, Metal or DX12 adapter on this machine");
-            return;
-        }
-        Err(AdapterError::NoF64 { adapter }) => {
-            eprintln!("skipped: adapter {adapter} lacks SHADER_F64");
-            return;
-        }
-        Err(e) => panic!("{e}"),
+    let Some(kernel) = crate::gpu::kernel(Precision::F64) else {
+        return;
     };
     let gpu = GpuLockstep::with_parts(kernel, usize::MAX);
     let run = |m: &[Model]| gpu.run(m, &|_| {});

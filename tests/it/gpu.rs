@@ -247,7 +247,7 @@ fn kernel_constants_match_the_host() {
 
 /// A kernel on any adapter, software ones included; None (and a note) where
 /// the machine has none at all.
-fn kernel(precision: Precision) -> Option<Kernel> {
+pub fn kernel(precision: Precision) -> Option<Kernel> {
     match shiftsweep::gpu::adapter::choose(Request::Gpu, None, precision) {
         Ok(a) => Some(Kernel::new(a, precision).expect("the adapter opens")),
         Err(AdapterError::None) => {
