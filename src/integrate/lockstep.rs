@@ -1421,7 +1421,6 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// kept signals' one-sided values `before` and `after` it into the
     /// extremes of each window holding it, and its jump after − before out of
     /// the step's rate, by adding it to the previous sample.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn sample_switch(
         &mut self,
