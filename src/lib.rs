@@ -4,6 +4,7 @@
 
 pub mod backend;
 pub mod bench;
+pub mod calibrate;
 pub mod gpu;
 pub mod integrate;
 pub mod map;

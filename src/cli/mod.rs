@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod args;
 mod bench;
+mod calibrate;
 mod fit;
 mod keys;
 mod map;
@@ -65,6 +66,9 @@ enum Command {
     /// First-order and total Sobol' indices of every response (Saltelli's
     /// scheme on the simulator, and on the fitted surfaces).
     Sensitivity(sensitivity::Args),
+    /// Estimates model parameters from measured shifts (a calibration file):
+    /// estimates, uncertainties, identifiability, calibrated.toml, uncertain.toml.
+    Calibrate(calibrate::Args),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
 }
@@ -88,6 +92,7 @@ impl Cli {
                 Command::Bench(a) => bench::run(a),
                 Command::Map(a) => map::run(a),
                 Command::Sensitivity(a) => sensitivity::run(a),
+                Command::Calibrate(a) => calibrate::run(a),
                 Command::Keys => {
                     keys::run();
                     Ok(())
@@ -184,6 +189,8 @@ macro_rules! classify {
     };
 }
 
+use shiftsweep::calibrate::CalibrateError;
+use shiftsweep::calibrate::file::CalError;
 use shiftsweep::gpu::{AdapterError, GpuError};
 use shiftsweep::integrate::lockstep::{self, UnknownIsa};
 use shiftsweep::map::MapError;
@@ -203,9 +210,9 @@ use shiftsweep::sweep::run::RunError;
 use shiftsweep::sweep::shard::ShardEnvError;
 
 classify!(Input: Usage, SpecError, PlanError, ParamError, DataError, TableError, FitError,
-    LatticeError, ObjectiveError, ShardEnvError, UnknownIsa);
+    LatticeError, ObjectiveError, ShardEnvError, UnknownIsa, CalError);
 classify!(Failed: std::io::Error, serde_json::Error, MapError, PlotError, StudyError,
-    status::Incomplete);
+    status::Incomplete, CalibrateError);
 
 impl Classify for SlurmError {
     fn kind(&self) -> Kind {

@@ -799,3 +799,151 @@ pub fn ecdf(
             .map_err(err)
     })
 }
+
+/// How a curve of a [`chart`] is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Style {
+    Line,
+    Dots,
+    LineDots,
+    /// A thin grey reference line (y = x, a threshold).
+    Reference,
+}
+
+/// One curve of a [`chart`].
+#[derive(Clone, Debug)]
+pub struct Curve {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: Style,
+}
+
+/// An x–y chart of curves (lines, points or both, and grey reference
+/// lines), y on a log scale with `log_y`; non-finite points are left out.
+pub fn chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+    log_y: bool,
+) -> Result<(), PlotError> {
+    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0);
+    let all: Vec<(f64, f64)> = curves
+        .iter()
+        .flat_map(|c| c.points.iter().copied())
+        .filter(ok)
+        .collect();
+    let span = |v: Vec<f64>| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !lo.is_finite() {
+            (0.0, 1.0)
+        } else if hi > lo {
+            let pad = 0.04 * (hi - lo);
+            (lo - pad, hi + pad)
+        } else {
+            let w = 0.5 * lo.abs().max(1.0);
+            (lo - w, lo + w)
+        }
+    };
+    let (x0, x1) = span(all.iter().map(|p| p.0).collect());
+    let (y0, y1) = if log_y {
+        let lo = all.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let hi = all.iter().map(|p| p.1).fold(0.0, f64::max);
+        if lo.is_finite() && hi > 0.0 {
+            (lo / 1.5, hi * 1.5)
+        } else {
+            (1e-3, 1.0)
+        }
+    } else {
+        span(all.iter().map(|p| p.1).collect())
+    };
+    render(path, MAP_SIZE, |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let mut builder = ChartBuilder::on(root);
+        builder
+            .caption(title, (FONT, 20))
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(80);
+        if log_y {
+            let mut chart = builder
+                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .x_label_formatter(&tick)
+                .y_label_formatter(&|v| format!("{v:.1e}"))
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 14))
+                .draw()
+                .map_err(err)?;
+            draw_curves(&mut chart, curves, &ok)
+        } else {
+            let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .x_label_formatter(&tick)
+                .y_label_formatter(&tick)
+                .label_style((FONT, 13))
+                .axis_desc_style((FONT, 14))
+                .draw()
+                .map_err(err)?;
+            draw_curves(&mut chart, curves, &ok)
+        }
+    })
+}
+
+/// The curves of a [`chart`] and their legend, on either kind of y axis.
+fn draw_curves<'a, X, Y>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>,
+    curves: &[Curve],
+    ok: &dyn Fn(&(f64, f64)) -> bool,
+) -> Result<(), String>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let mut k = 0;
+    for c in curves {
+        let pts: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| ok(p)).collect();
+        let colour = if c.style == Style::Reference {
+            RGBColor(150, 150, 150)
+        } else {
+            k += 1;
+            CATEGORY[(k - 1) % CATEGORY.len()]
+        };
+        let width = if c.style == Style::Reference { 1 } else { 2 };
+        if matches!(c.style, Style::Line | Style::LineDots | Style::Reference) {
+            chart
+                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(width)))
+                .map_err(err)?
+                .label(&c.name)
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(width))
+                });
+        }
+        if matches!(c.style, Style::Dots | Style::LineDots) {
+            let series = chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                .map_err(err)?;
+            if c.style == Style::Dots {
+                series
+                    .label(&c.name)
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 4, colour.filled()));
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()
+        .map_err(err)
+}

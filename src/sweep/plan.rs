@@ -37,6 +37,8 @@ pub enum PlanError {
     Syntax(String),
     #[error("[model]: {0}")]
     Model(ParamError),
+    #[error("model_file `{name}`: {message}")]
+    ModelFile { name: String, message: String },
     #[error("no [[factor]]: a sweep needs at least one")]
     NoFactors,
     #[error("factor {} (`{name}`): {problem}", .index + 1)]
@@ -262,9 +264,24 @@ impl SweepPlan {
             file: file.to_string(),
             error: Box::new(error),
         };
-        let spec: SweepSpec = toml::from_str(text)
+        let mut spec: SweepSpec = toml::from_str(text)
             .map_err(|e| fail(PlanError::Syntax(e.to_string().trim_end().to_string())))?;
-        let hash = format!("{:x}", Sha256::digest(text.as_bytes()));
+        let mut hashed = text.to_string();
+        if let Some(name) = &spec.model_file {
+            let path = Path::new(file).parent().unwrap_or(Path::new("")).join(name);
+            let bad = |message: String| {
+                fail(PlanError::ModelFile {
+                    name: name.clone(),
+                    message,
+                })
+            };
+            let model = std::fs::read_to_string(&path).map_err(|e| bad(e.to_string()))?;
+            spec.model_base =
+                toml::from_str(&model).map_err(|e| bad(e.to_string().trim_end().to_string()))?;
+            // The model file is part of the sweep: editing it changes the hash.
+            hashed.push_str(&model);
+        }
+        let hash = format!("{:x}", Sha256::digest(hashed.as_bytes()));
         SweepPlan::new(spec, hash).map_err(fail)
     }
 
@@ -285,6 +302,11 @@ impl SweepPlan {
     /// Validates a parsed spec; errors name the entry.
     pub fn new(spec: SweepSpec, hash: String) -> Result<SweepPlan, PlanError> {
         let mut base = Params::default();
+        base.apply_table(&spec.model_base)
+            .map_err(|e| PlanError::ModelFile {
+                name: spec.model_file.clone().unwrap_or_default(),
+                message: e.to_string(),
+            })?;
         base.apply_table(&spec.model).map_err(PlanError::Model)?;
         base.validate().map_err(PlanError::Model)?;
         let factors = spec

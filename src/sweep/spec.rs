@@ -11,7 +11,15 @@ pub struct SweepSpec {
     /// Responses to record; omitted means every response.
     #[serde(default)]
     pub responses: Option<Vec<String>>,
-    /// Model and schedule overrides (MODEL.md keys), applied to every run.
+    /// A model file (relative to the sweep file) under the `[model]`
+    /// overrides: a `calibrate` run's calibrated.toml.
+    #[serde(default)]
+    pub model_file: Option<String>,
+    /// The model file's table, read by [`super::SweepPlan::parse`].
+    #[serde(skip)]
+    pub model_base: toml::Table,
+    /// Model and schedule overrides (MODEL.md keys), applied to every run
+    /// (over the model file).
     #[serde(default)]
     pub model: toml::Table,
     #[serde(default)]

@@ -4,6 +4,7 @@
 mod common;
 
 mod architecture;
+mod calibrate;
 mod cli;
 mod cli_fit;
 mod cli_gpu;

@@ -1,0 +1,284 @@
+//! The estimate's uncertainty: covariance C = s²·(JᵀJ)⁻¹ of θ from the SVD
+//! J = U Σ Vᵀ (C = s²·V Σ⁻² Vᵀ), standard errors, 95 % Wald intervals,
+//! correlations; and identifiability from the singular values of the
+//! Jacobian in the scaled coordinates u: every direction with
+//! σᵢ/σ_max < [`NON_IDENTIFIABLE`] is named as the parameter combination it
+//! is.
+//!
+//! With every sd given the weights are absolute: s² = 1, the interval uses
+//! the normal quantile and χ² = ‖r‖² is tested against χ²(n − p). Otherwise
+//! s² = ‖r‖²/(n − p) (as `curve_fit` without `absolute_sigma`) and the
+//! interval uses Student's t with n − p degrees of freedom.
+
+use faer::Mat;
+use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
+
+use super::file::{Parameter, Scale};
+
+/// Directions with σᵢ/σ_max below this are not identifiable.
+pub const NON_IDENTIFIABLE: f64 = 1e-4;
+
+/// Δχ² of a 95 % likelihood interval of one parameter (χ²₁ quantile).
+pub const DELTA_CHI2_95: f64 = 3.841458820694124;
+
+/// A direction in the scaled coordinates the data do not determine.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Direction {
+    /// σᵢ/σ_max.
+    pub ratio: f64,
+    /// The right singular vector, largest component +1.
+    pub vector: Vec<f64>,
+    /// What it means, e.g. "only clutch.mu_dynamic·clutch.radius is determined".
+    pub meaning: String,
+}
+
+/// The uncertainty of an estimate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Uncertainty {
+    /// ‖r‖².
+    pub chi2: f64,
+    /// n − p.
+    pub dof: i64,
+    /// Whether the weights are absolute (every sd given).
+    pub absolute: bool,
+    /// The residual variance scale s² (1 with absolute weights).
+    pub s2: f64,
+    /// P(χ²(dof) ≥ χ²), with absolute weights.
+    pub p_value: Option<f64>,
+    pub se: Vec<f64>,
+    pub low95: Vec<f64>,
+    pub high95: Vec<f64>,
+    pub covariance: Vec<Vec<f64>>,
+    pub correlation: Vec<Vec<f64>>,
+    /// Singular values of the scaled Jacobian, largest first (p of them; 0
+    /// where there are fewer residuals than parameters).
+    pub singular: Vec<f64>,
+    pub unidentified: Vec<Direction>,
+}
+
+/// The SVD of an n × p matrix as (σ, V columns), p values; σ = 0 beyond n.
+fn svd(a: &Mat<f64>) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let p = a.ncols();
+    let s = a.svd().expect("the SVD of a finite matrix converges");
+    let sv = s.S().column_vector();
+    let v = s.V();
+    let sigma = (0..p)
+        .map(|i| if i < sv.nrows() { sv[i] } else { 0.0 })
+        .collect();
+    let vectors = (0..p)
+        .map(|i| (0..p).map(|j| v[(j, i)]).collect())
+        .collect();
+    (sigma, vectors)
+}
+
+/// The uncertainty at θ̂ from r and ∂r/∂u there.
+pub fn analyse(
+    parameters: &[Parameter],
+    theta: &[f64],
+    r: &[f64],
+    jac_u: &Mat<f64>,
+    absolute: bool,
+) -> Uncertainty {
+    let (n, p) = (jac_u.nrows(), jac_u.ncols());
+    let chi2: f64 = r.iter().map(|x| x * x).sum();
+    let dof = n as i64 - p as i64;
+    let s2 = if absolute {
+        1.0
+    } else if dof > 0 {
+        chi2 / dof as f64
+    } else {
+        f64::NAN
+    };
+    let p_value = (absolute && dof > 0)
+        .then(|| 1.0 - ChiSquared::new(dof as f64).expect("dof > 0").cdf(chi2));
+    // ∂r/∂θ_j = ∂r/∂u_j / (dθ_j/du_j).
+    let dtheta: Vec<f64> = parameters
+        .iter()
+        .zip(theta)
+        .map(|(q, &t)| q.dtheta_du(t))
+        .collect();
+    let jac = Mat::<f64>::from_fn(n, p, |i, j| jac_u[(i, j)] / dtheta[j]);
+    let (sigma, v) = svd(&jac);
+    let cutoff = f64::EPSILON * (n.max(p) as f64) * sigma[0];
+    let mut covariance = vec![vec![0.0; p]; p];
+    for (s, vec) in sigma.iter().zip(&v) {
+        for a in 0..p {
+            for b in 0..p {
+                let term = vec[a] * vec[b];
+                covariance[a][b] += if *s > cutoff {
+                    s2 * term / (s * s)
+                } else if a == b && term.abs() > 1e-12 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    let se: Vec<f64> = (0..p).map(|j| covariance[j][j].sqrt()).collect();
+    let correlation = (0..p)
+        .map(|a| {
+            (0..p)
+                .map(|b| {
+                    if a == b {
+                        1.0
+                    } else {
+                        covariance[a][b] / (se[a] * se[b])
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let q = if absolute {
+        1.959963984540054
+    } else if dof > 0 {
+        StudentsT::new(0.0, 1.0, dof as f64)
+            .expect("dof > 0")
+            .inverse_cdf(0.975)
+    } else {
+        f64::NAN
+    };
+    let low95 = theta.iter().zip(&se).map(|(t, s)| t - q * s).collect();
+    let high95 = theta.iter().zip(&se).map(|(t, s)| t + q * s).collect();
+    let (singular, vectors) = svd(jac_u);
+    let unidentified = singular
+        .iter()
+        .zip(&vectors)
+        .filter_map(|(&s, v)| {
+            let ratio = if singular[0] > 0.0 {
+                s / singular[0]
+            } else {
+                0.0
+            };
+            (ratio < NON_IDENTIFIABLE).then(|| direction(parameters, ratio, v))
+        })
+        .collect();
+    Uncertainty {
+        chi2,
+        dof,
+        absolute,
+        s2,
+        p_value,
+        se,
+        low95,
+        high95,
+        covariance,
+        correlation,
+        singular,
+        unidentified,
+    }
+}
+
+/// Names a null direction: the parameters moving along it, and for two
+/// log-scaled ones the product (or ratio) the data determine.
+fn direction(parameters: &[Parameter], ratio: f64, v: &[f64]) -> Direction {
+    let big = v
+        .iter()
+        .copied()
+        .fold(0.0f64, |m, x| if x.abs() > m.abs() { x } else { m });
+    let vector: Vec<f64> = v.iter().map(|x| x / big).collect();
+    let terms: Vec<usize> = (0..v.len()).filter(|&j| vector[j].abs() >= 0.1).collect();
+    let coordinate = |j: usize| match parameters[j].scale {
+        Scale::Log => format!("ln {}", parameters[j].key),
+        Scale::Linear => format!("{}/range", parameters[j].key),
+    };
+    let moves: Vec<String> = terms
+        .iter()
+        .map(|&j| format!("{:+.2}·{}", vector[j], coordinate(j)))
+        .collect();
+    let meaning = match terms.as_slice() {
+        [j] => format!("{} does not change the fit", parameters[*j].key),
+        [a, b] if parameters[*a].scale == Scale::Log && parameters[*b].scale == Scale::Log => {
+            // Invariant along v: w·ln θ with w ⊥ v, w = (|v_b|, ∓|v_a|).
+            let (va, vb) = (vector[*a], vector[*b]);
+            let power = |x: f64| {
+                if (x - 1.0).abs() < 0.05 {
+                    String::new()
+                } else {
+                    format!("^{x:.2}")
+                }
+            };
+            let (wa, wb) = (
+                vb.abs() / va.abs().max(vb.abs()),
+                va.abs() / va.abs().max(vb.abs()),
+            );
+            let (ka, kb) = (&parameters[*a].key, &parameters[*b].key);
+            if va * vb < 0.0 {
+                format!(
+                    "only the product {ka}{}·{kb}{} is determined",
+                    power(wa),
+                    power(wb)
+                )
+            } else {
+                format!(
+                    "only the ratio {ka}{}/{kb}{} is determined",
+                    power(wa),
+                    power(wb)
+                )
+            }
+        }
+        _ => format!("the fit does not change along {}", moves.join(" ")),
+    };
+    Direction {
+        ratio,
+        vector,
+        meaning: format!("{meaning} (direction {})", moves.join(" ")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parameter(key: &str, scale: Scale) -> Parameter {
+        Parameter {
+            key: key.into(),
+            low: 0.5,
+            high: 2.0,
+            start: 1.0,
+            scale,
+        }
+    }
+
+    /// y = a·x + b on x = 0..9 with unit weights: the OLS covariance
+    /// s²(XᵀX)⁻¹ in closed form.
+    #[test]
+    fn covariance_is_the_least_squares_one() {
+        let ps = [parameter("a", Scale::Linear), parameter("b", Scale::Linear)];
+        let n = 10;
+        let range = 1.5;
+        let jac_u = Mat::<f64>::from_fn(n, 2, |i, j| if j == 0 { i as f64 * range } else { range });
+        let r: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        let u = analyse(&ps, &[1.0, 1.0], &r, &jac_u, false);
+        let s2 = 0.1 / 8.0;
+        let sxx: f64 = (0..n).map(|i| (i as f64 - 4.5).powi(2)).sum();
+        assert!((u.s2 - s2).abs() < 1e-15);
+        assert!((u.se[0] - (s2 / sxx).sqrt()).abs() < 1e-12);
+        let var_b = s2 * (1.0 / n as f64 + 4.5f64.powi(2) / sxx);
+        assert!((u.se[1] - var_b.sqrt()).abs() < 1e-12);
+        let t = 2.306004135204166; // t(0.975, 8)
+        assert!((u.high95[0] - 1.0 - t * u.se[0]).abs() < 1e-9);
+        assert!(u.unidentified.is_empty());
+        assert!(u.correlation[0][1] < -0.8);
+    }
+
+    #[test]
+    fn a_product_is_named() {
+        let ps = [parameter("mu", Scale::Log), parameter("r", Scale::Log)];
+        // r depends on ln mu + ln r only.
+        let jac_u = Mat::<f64>::from_fn(5, 2, |i, _| 1.0 + i as f64);
+        let u = analyse(&ps, &[1.0, 1.0], &[0.1; 5], &jac_u, true);
+        assert_eq!(u.unidentified.len(), 1);
+        let d = &u.unidentified[0];
+        assert!((d.vector[0].abs() - 1.0).abs() < 1e-9 && (d.vector[0] + d.vector[1]).abs() < 1e-9);
+        assert!(
+            d.meaning.starts_with("only the product mu·r is determined"),
+            "{}",
+            d.meaning
+        );
+        assert!(u.se[0].is_infinite());
+        assert!(u.p_value.is_some());
+    }
+}
