@@ -1,7 +1,7 @@
 //! A calibration's files: parameters.csv, correlation.csv, residuals.csv,
 //! starts.csv, calibrated.toml (a model file `simulate --model` and a sweep's
 //! `model_file` take), uncertain.toml (`[[uncertain]]` entries for a robust
-//! sweep), and the `--json` summary. Each is written whole or not at all.
+//! sweep), profiles.csv (with `--profile`) and the `--json` summary. Each is written whole or not at all.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -103,6 +103,26 @@ pub fn starts_csv(problem: &Problem, cal: &Calibration) -> String {
             theta(&s.first).join(","),
             theta(&s.u).join(",")
         );
+    }
+    out
+}
+
+/// `key,value,delta_chi2,wald_delta_chi2` per profile point: Δχ² of the
+/// profile and of the Wald parabola ((θ − θ̂)/se)².
+pub fn profiles_csv(cal: &Calibration, profiles: &[super::profile::Profile]) -> String {
+    let mut out = String::from("key,value,delta_chi2,wald_delta_chi2\n");
+    for (j, p) in profiles.iter().enumerate() {
+        let (hat, se) = (cal.theta[j], cal.uncertainty.se[j]);
+        for (&t, &d) in p.theta.iter().zip(&p.delta) {
+            let _ = writeln!(
+                out,
+                "{},{},{},{}",
+                p.key,
+                cell(Some(t)),
+                cell(Some(d)),
+                cell(Some(((t - hat) / se).powi(2)))
+            );
+        }
     }
     out
 }
@@ -297,6 +317,9 @@ pub fn write(dir: &Path, problem: &Problem, cal: &Calibration) -> std::io::Resul
     ];
     for (name, text) in files {
         AtomicFile::write(&dir.join(name), text.as_bytes())?;
+    }
+    if let Some(p) = &cal.profiles {
+        AtomicFile::write(&dir.join("profiles.csv"), profiles_csv(cal, p).as_bytes())?;
     }
     Ok(())
 }

@@ -10,6 +10,11 @@ use super::file::Parameter;
 use super::lm::{self, Start};
 use super::uncertainty::DELTA_CHI2_95;
 
+/// The narrowest half-width of a profile's grid in scaled coordinates: a
+/// hundred difference steps (f64), so a nearly exact fit still gets a
+/// profile wider than the derivatives' stencil.
+pub const MIN_HALF_WIDTH: f64 = 1e-3;
+
 /// One parameter's profile.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Profile {
@@ -35,14 +40,15 @@ impl Profile {
 }
 
 /// The grid of each parameter in scaled coordinates: `points` values over
-/// û ± 4 standard errors (at least ±0.02, within [0, 1]), and û itself.
+/// û ± 4 standard errors (at least ±[`MIN_HALF_WIDTH`], within [0, 1]), and
+/// û itself.
 pub fn grids(u_hat: &[f64], se_u: &[f64], points: usize) -> Vec<Vec<f64>> {
     u_hat
         .iter()
         .zip(se_u)
         .map(|(&u, &s)| {
             let w = if s.is_finite() {
-                (4.0 * s).clamp(0.02, 1.0)
+                (4.0 * s).clamp(MIN_HALF_WIDTH, 1.0)
             } else {
                 1.0
             };

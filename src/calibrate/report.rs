@@ -48,6 +48,9 @@ pub fn relative_errors(cal: &Calibration) -> Vec<(String, Option<f64>, f64)> {
         .collect()
 }
 
+/// Within this of a bound (in scaled coordinates) an estimate is at it.
+const AT_BOUND: f64 = 1e-4;
+
 fn file_name(prefix: &str, name: &str) -> String {
     let clean: String = name
         .chars()
@@ -129,8 +132,8 @@ pub fn write(dir: &Path, problem: &Problem, cal: &Calibration) -> Result<(), Plo
         let prof = cal.profiles.as_ref().map(|p| &p[j]);
         let side = |x: Option<f64>| x.map_or("open".to_string(), |v| sig(v, 5));
         let at_bound = match sol.u[j] {
-            u if u <= 0.0 => " (at low)",
-            u if u >= 1.0 => " (at high)",
+            u if u <= AT_BOUND => " (at low)",
+            u if u >= 1.0 - AT_BOUND => " (at high)",
             _ => "",
         };
         rows.push(vec![
@@ -147,7 +150,7 @@ pub fn write(dir: &Path, problem: &Problem, cal: &Calibration) -> Result<(), Plo
         ]);
     }
     md.push_str(&table(&rows));
-    if sol.u.iter().any(|&u| u <= 0.0 || u >= 1.0) {
+    if sol.u.iter().any(|&u| u <= AT_BOUND || u >= 1.0 - AT_BOUND) {
         md.push_str(
             "\nAn estimate at a bound is where the data push the parameter past its range: \
              its Wald interval (from the local curvature) does not describe it, and the model \

@@ -84,6 +84,10 @@ fn parameters(truth: &[(&str, f64)], off: f64, scale: &str) -> String {
 }
 
 fn calibrate(dir: &Path, text: &str, extra: &[&str]) -> (Value, PathBuf) {
+    calibrate_on("cpu", dir, text, extra)
+}
+
+fn calibrate_on(backend: &str, dir: &Path, text: &str, extra: &[&str]) -> (Value, PathBuf) {
     let cal = dir.join("cal.toml");
     std::fs::write(&cal, text).unwrap();
     let out = dir.join("out");
@@ -93,7 +97,7 @@ fn calibrate(dir: &Path, text: &str, extra: &[&str]) -> (Value, PathBuf) {
         "--out-dir",
         out.to_str().unwrap(),
         "--backend",
-        "cpu",
+        backend,
         "--json",
         "--quiet",
     ];
@@ -197,6 +201,33 @@ fn recovers_the_truth_from_noise_free_responses_from_starts_20_percent_off() {
     assert_eq!(plan.base.mu_dynamic, est[0].0);
     assert_eq!(plan.base.shaft_damping, est[2].0);
     assert_eq!(plan.base.engine_lag, 0.2);
+}
+
+/// The GPU backend (f64) recovers what the CPU made: its kernel agrees
+/// with the CPU twin to f64 roundoff, far below the 1e-6 asked.
+#[test]
+fn the_gpu_backend_recovers_the_truth_too() {
+    if !crate::cli_gpu::has_adapter() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    sweep_at_truth(dir.path(), &TRUTH);
+    let text = format!(
+        "name = \"gpu\"\n[model]\n{MU_STATIC}\"input_shaft.damping\" = 26.0\n{FACTORS}{}[data]\nfile = \"tests.csv\"\n[calibrate]\nstarts = 1\n",
+        parameters(&TRUTH[..2], 1.2, "log"),
+    );
+    let (json, _) = calibrate_on("gpu", dir.path(), &text, &["--precision", "f64"]);
+    assert!(
+        json["device"].as_str().unwrap().starts_with("gpu"),
+        "{}",
+        json["device"]
+    );
+    for ((key, truth), (est, _)) in TRUTH.iter().zip(estimates(&json)) {
+        assert!(
+            ((est - truth) / truth).abs() < 1e-6,
+            "{key}: {est} against the truth {truth}"
+        );
+    }
 }
 
 #[test]
@@ -379,8 +410,24 @@ fn a_product_is_reported_not_identifiable_and_a_profile_matches_its_wald_interva
         parameters(&truth, 1.1, "log"),
         sd_table(&sds)
     );
-    let (json, _) = calibrate(dir.path(), &text, &["--profile"]);
+    let (json, out) = calibrate(dir.path(), &text, &["--profile"]);
     let p = &json["parameters"][0];
+    // Parabolic: within 15 % of the Wald parabola out to 3 SE.
+    let profile = std::fs::read_to_string(out.join("profiles.csv")).unwrap();
+    let mut near = 0;
+    for line in profile.lines().skip(1) {
+        let c: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let (delta, wald) = (c[1], c[2]);
+        if wald <= 9.0 {
+            assert!((delta - wald).abs() <= 0.15 * wald + 0.05, "{line}");
+            near += 1;
+        }
+    }
+    assert!(near >= 6, "{profile}");
     assert_eq!(p["profile"], "identifiable");
     let half = p["high95"].as_f64().unwrap() - p["estimate"].as_f64().unwrap();
     for (prof, wald) in [("profile_low95", "low95"), ("profile_high95", "high95")] {

@@ -25,7 +25,7 @@ const NO_VULKAN: [(&str, &str); 2] = [
 /// Whether the GPU backend opens here. "No adapter" (exit 1 with wgpu's
 /// own words) skips, or fails under SHIFTSWEEP_REQUIRE_GPU; any other
 /// failure of the backend (a crash, a shader that does not compile) fails.
-fn has_adapter() -> bool {
+pub fn has_adapter() -> bool {
     let o = shiftsweep(&["bench", "--backend", "gpu", "--runs", "1"]);
     if o.status.success() {
         return true;
