@@ -265,9 +265,21 @@ fn update(s: &mut State, st: &Stencil, values: &[Option<Vec<f64>>], set: Setting
         None => reject(s, small_step),
         Some(r) => {
             let c = 0.5 * r.iter().map(|x| x * x).sum::<f64>();
-            let rho = if first { 1.0 } else { (s.cost - c) / s.pred };
+            // The actual reduction ½Σ(r_i − r'_i)(r_i + r'_i): a residual the
+            // step leaves unchanged adds exactly 0, so a reduction far below
+            // the cost (a residual held at a bound) is not lost to c − c'.
+            let actual = if first {
+                0.0
+            } else {
+                0.5 * s
+                    .r
+                    .iter()
+                    .zip(r)
+                    .map(|(a, b)| (a - b) * (a + b))
+                    .sum::<f64>()
+            };
+            let rho = if first { 1.0 } else { actual / s.pred };
             if first || (s.pred > 0.0 && rho > 1e-4) {
-                let actual = s.cost - c;
                 let (jac, suspect) = jacobian(st, r, values, set.noise);
                 if first {
                     let max_diag = (0..jac.ncols())
@@ -379,15 +391,14 @@ fn propose(s: &mut State, free: &[usize]) {
     for (k, &j) in free.iter().enumerate() {
         trial[j] = (s.u[j] + delta[(k, 0)]).clamp(0.0, 1.0);
     }
-    // Predicted: c − ½‖r + J·(trial − u)‖².
+    // Predicted: c − ½‖r + J·d‖² = −rᵀJd − ½‖Jd‖² (d = trial − u), summed
+    // without cancelling against c.
     let d: Vec<f64> = trial.iter().zip(&s.u).map(|(t, u)| t - u).collect();
-    let lin: f64 = (0..n)
-        .map(|i| {
-            let v = s.r[i] + free.iter().map(|&j| s.jac[(i, j)] * d[j]).sum::<f64>();
-            v * v
-        })
-        .sum();
-    s.pred = s.cost - 0.5 * lin;
+    let jd: Vec<f64> = (0..n)
+        .map(|i| free.iter().map(|&j| s.jac[(i, j)] * d[j]).sum::<f64>())
+        .collect();
+    s.pred =
+        -(0..n).map(|i| s.r[i] * jd[i]).sum::<f64>() - 0.5 * jd.iter().map(|v| v * v).sum::<f64>();
     s.trial = trial;
 }
 
