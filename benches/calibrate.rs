@@ -10,14 +10,22 @@ use shiftsweep::integrate::Precision;
 use shiftsweep::sweep::SweepPlan;
 use shiftsweep::sweep::run::{self as sweep_run, Options};
 
+/// Six parameters these responses determine (every singular value of the
+/// scaled Jacobian above 1e-4 of the largest): not the input-shaft damping,
+/// which they do not see, nor μ_d with the pressure gain, of which only the
+/// product enters (both would make the fit crawl along a ridge instead).
 const TRUTH: [(&str, f64); 6] = [
     ("clutch.mu_dynamic", 0.085),
     ("engine.lag", 0.17),
-    ("input_shaft.damping", 26.0),
+    ("engine.inertia", 1.1),
     ("input_shaft.stiffness", 3.2e4),
-    ("clutch.pressure_max", 1.25e6),
     ("mast.damping", 7.5e3),
+    ("rotor.inertia", 1400.0),
 ];
+
+/// μ_s above every μ_d of the box (up to 2 × 0.085), in the truth and in
+/// the calibration's fixed model, so no start is an impossible parameter set.
+const MU_STATIC: &str = "\"clutch.mu_static\" = 0.2";
 
 const RESPONSES: &str = "[\"up.engine_speed.overshoot\", \"up.input_torque.overshoot\", \
     \"up.output_torque.overshoot\", \"up.friction_torque.overshoot\", \"up.clutch_energy\", \"up.lock_time\"]";
@@ -34,7 +42,9 @@ fn problem(dir: &std::path::Path) -> Problem {
         .iter()
         .map(|(k, v)| format!("\"{k}\" = {v:?}\n"))
         .collect();
-    let spec = format!("name = \"truth\"\nresponses = {RESPONSES}\n[model]\n{model}\n{design}");
+    let spec = format!(
+        "name = \"truth\"\nresponses = {RESPONSES}\n[model]\n{MU_STATIC}\n{model}\n{design}"
+    );
     let plan = SweepPlan::parse(&spec, "truth.toml").unwrap();
     let backend = CpuLockstep {
         precision: Precision::F64,
@@ -52,7 +62,7 @@ fn problem(dir: &std::path::Path) -> Problem {
         })
         .collect();
     let cal = format!(
-        "name = \"bench\"\n[[factor]]\nname = \"tha\"\nkey = \"schedule.up.fue2.start\"\n\
+        "name = \"bench\"\n[model]\n{MU_STATIC}\n[[factor]]\nname = \"tha\"\nkey = \"schedule.up.fue2.start\"\n\
          [[factor]]\nname = \"thb\"\nkey = \"schedule.up.hyd.start\"\n\
          [[factor]]\nname = \"thc\"\nkey = \"schedule.up.pit2.start\"\n{parameters}\
          [data]\nfile = \"tests.csv\"\n[calibrate]\nstarts = 8\n"

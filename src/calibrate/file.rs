@@ -136,10 +136,10 @@ fn default_gtol() -> f64 {
     1e-8
 }
 fn default_xtol() -> f64 {
-    1e-9
+    1e-8
 }
 fn default_ftol() -> f64 {
-    1e-10
+    1e-8
 }
 fn default_profile_points() -> i64 {
     20

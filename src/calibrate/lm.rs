@@ -13,7 +13,8 @@
 //! follows Nielsen's rule (λ·max(1/3, 1 − (2ρ − 1)³) on success, λ·ν, ν·2 on
 //! failure). Stopping as MINPACK: gtol on max_j |g_j|/(‖J_j‖·‖r‖), xtol on
 //! ‖δ‖ ≤ xtol·(xtol + ‖u‖), ftol on relative actual and predicted
-//! reductions, and an iteration cap.
+//! reductions, and an iteration cap; a cost at the residuals' roundoff
+//! ([`noise_floor`]) stops as ftol does.
 
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
@@ -307,6 +308,11 @@ fn update(s: &mut State, st: &Stencil, values: &[Option<Vec<f64>>], set: Setting
             }
         }
     }
+    if s.stop.is_none() && s.cost <= noise_floor(s.r.len(), set.noise) {
+        // The residuals are at the simulation's roundoff: no further
+        // reduction could be told from noise.
+        s.stop = Some(Stop::Ftol);
+    }
     if s.stop.is_some() {
         return;
     }
@@ -331,6 +337,14 @@ fn update(s: &mut State, st: &Stencil, values: &[Option<Vec<f64>>], set: Setting
     }
     // No descent left along the free coordinates: the gradient is roundoff.
     s.stop = Some(Stop::Gtol);
+}
+
+/// The cost ½Σr² of n residuals each at 8 × the relative noise of a
+/// simulated value: a residual weighted by its response's scale (its RMS or
+/// its sd) rounds by about the noise, and 8 leaves room for the difference
+/// of two such values and for the weight.
+fn noise_floor(n: usize, noise: f64) -> f64 {
+    0.5 * n as f64 * (8.0 * noise).powi(2)
 }
 
 fn reject(s: &mut State, small_step: bool) {
