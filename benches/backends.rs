@@ -44,7 +44,9 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements((runs * steps) as u64));
     for b in backends {
         eprintln!("{}: {}", b.name(), b.adapter());
-        group.bench_function(b.name(), |bench| bench.iter(|| b.run(&models, &|_| {})));
+        group.bench_function(b.name(), |bench| {
+            bench.iter(|| b.run(&models, &|_| {}).unwrap())
+        });
     }
     group.finish();
 }

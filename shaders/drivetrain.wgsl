@@ -6,15 +6,21 @@
 //
 // This is the GPU twin of `src/integrate/lockstep.rs`, statement by statement:
 // the same constants (`Consts` is `RunConsts` there), the same operation order,
-// the same exp. Written in `real`, defined by the precision prelude
+// the same exp. Every multiply-add inside a function is written `fma()` where
+// the twin has `mul_add` (tests/it/gpu.rs `every_multiply_add_is_fused` finds
+// any a·b + c left), so no driver's contraction heuristics choose them; naga
+// marks nothing NoContraction, so a driver may still fuse a product handed
+// across a function or struct (a derivative into the RK4 sum): bit claims
+// between kernels compiled differently hold on software adapters (llvmpipe
+// never contracts) and within the f32 budget on hardware. Written in `real`, defined by the precision prelude
 // (real_f32.wgsl or real_f64.wgsl) the host puts in front.
 //
 // A template: the host (src/gpu/specialise.rs) fills each `//@generated`
 // line for one batch, so that an invocation holds only what its batch needs.
 // A constant is read as c, a dot and its name: the host rewrites that to the
 // name in `batch` (one copy for the batch) or, for a member that varies
-// across the batch, in `pr` (this invocation's copy; the kink lists are read
-// where used, from `per_run[run]`). `RunState` keeps only the accumulators of the
+// across the batch, in `per_run[run]` (read where used, never copied into the
+// invocation). `RunState` keeps only the accumulators of the
 // responses the batch records, `sample_windows` takes those samples and
 // `switch_windows` the signals on both sides of a switch.
 
@@ -167,21 +173,21 @@ struct Controls {
 // e^x for x ≤ 0, as the CPU twin: x = n ln2 + r, e^x = 2^n·p(r).
 fn exp_neg(x0: real) -> real {
     let x = min(max(x0, EXP_LO), 0.0);
-    let n = floor(x * LOG2_E + 0.5);
-    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let n = floor(fma(x, LOG2_E, 0.5));
+    let r = fma(-n, LN2_LO, fma(-n, LN2_HI, x));
     return ldexp(exp_poly(r), i32(n));
 }
 
 // ramp(t; t0, d) = clamp((t − t0)/d, 0, 1) for ramp i at t = (k + φ)·dt:
 // t − t0 = ((k − n0) + φ)·dt − f0.
 fn ramp(kf: real, phi: real, i: u32, inv_d: real) -> real {
-    let since = ((kf - c.start_step[i]) + phi) * c.dt - c.start_frac[i];
+    let since = fma((kf - c.start_step[i]) + phi, c.dt, -c.start_frac[i]);
     return min(max(since * inv_d, 0.0), 1.0);
 }
 
 // low + step·[ramp(t; up) − ramp(t; down)]: the fuel and pitch schedules of §6.
 fn blend(kf: real, phi: real, low: real, step: real, up_duration: u32, up: u32, down: u32) -> real {
-    return low + step * (ramp(kf, phi, up, c.inv_dur[up_duration]) - ramp(kf, phi, down, c.inv_dur[3]));
+    return fma(step, ramp(kf, phi, up, c.inv_dur[up_duration]) - ramp(kf, phi, down, c.inv_dur[3]), low);
 }
 
 // MODEL.md §6 at t = (k + φ)·dt, k whole and φ ∈ [0, 1].
@@ -192,7 +198,7 @@ fn controls_at(kf: real, phi: real) -> Controls {
     let rise = select(sr, curved, c.kappa > 0.0);
     let pressure = c.pressure_max * max(rise - ramp(kf, phi, 7u, c.inv_dur[3]), 0.0);
     // N = max(0, A_p·p − F_ret)·r_e·n.
-    let normal = max(c.piston_area * pressure - c.return_force, 0.0) * c.radius_faces;
+    let normal = max(fma(c.piston_area, pressure, -c.return_force), 0.0) * c.radius_faces;
     return Controls(
         blend(kf, phi, c.fuel_low, c.fuel_step, 0u, 0u, 5u),
         blend(kf, phi, c.fuel_low, c.fuel_step, 0u, 1u, 6u),
@@ -225,19 +231,20 @@ struct Planetary {
 
 // In the one-way clutch's regime `owc`.
 fn planetary(y: array<real, 11>, owc: real) -> Planetary {
-    let t_in = c.k_in * y[PHI_IN] + c.c_in * (y[OMEGA_E] - y[OMEGA_S]);
+    let t_in = fma(c.k_in, y[PHI_IN], c.c_in * (y[OMEGA_E] - y[OMEGA_S]));
     let mast_in = y[OMEGA_C] * c.inv_ip;
-    let t_m1 = c.k_m * y[PHI1] + c.c_m * (mast_in - y[OMEGA_M1]);
-    let t_m2 = c.k_m * y[PHI2] + c.c_m * (mast_in - y[OMEGA_M2]);
+    // ω_C/i_p − ω_Mk fused, not mast_in − ω_Mk.
+    let t_m1 = fma(c.k_m, y[PHI1], c.c_m * fma(y[OMEGA_C], c.inv_ip, -y[OMEGA_M1]));
+    let t_m2 = fma(c.k_m, y[PHI2], c.c_m * fma(y[OMEGA_C], c.inv_ip, -y[OMEGA_M2]));
     let t_out = (t_m1 + t_m2) * c.inv_ip;
-    let omega_r1 = c.a1[0] * y[OMEGA_S] + c.a1[1] * y[OMEGA_C];
-    let omega_r2 = c.a2[0] * y[OMEGA_S] + c.a2[1] * y[OMEGA_C];
+    let omega_r1 = fma(c.a1[0], y[OMEGA_S], c.a1[1] * y[OMEGA_C]);
+    let omega_r2 = fma(c.a2[0], y[OMEGA_S], c.a2[1] * y[OMEGA_C]);
     let delta = y[DELTA];
     // δ' = ω_R1 unless free; τ_o = −(k_o δ + k_o3 δ³) − c_o ω_R1 where
     // loaded (≥ 0 there: the regime ends where it reaches 0), else 0.
     let delta_rate = select(omega_r1, 0.0, owc == OWC_FREE);
-    let spring = c.k_o * delta + c.k_o3 * delta * delta * delta;
-    let owc_raw = -spring - c.c_o * omega_r1;
+    let spring = fma(c.k_o3 * delta * delta, delta, c.k_o * delta);
+    let owc_raw = fma(-c.c_o, omega_r1, -spring);
     let tau_o = select(0.0, owc_raw, owc == OWC_LOADED);
     return Planetary(
         t_in,
@@ -250,26 +257,29 @@ fn planetary(y: array<real, 11>, owc: real) -> Planetary {
         delta_rate,
         owc_raw,
         tau_o,
-        array<real, 2>(t_in + c.a1[0] * tau_o, -t_out + c.a1[1] * tau_o),
+        array<real, 2>(fma(c.a1[0], tau_o, t_in), fma(c.a1[1], tau_o, -t_out)),
     );
 }
 
 // λ = −(a2ᵀM⁻¹Q0)/(a2ᵀM⁻¹a2): the friction torque holding ring R2 at rest.
 fn lambda_of(q0: array<real, 2>) -> real {
-    return -(c.minv_a2[0] * q0[0] + c.minv_a2[1] * q0[1]) * c.inv_a2_minv_a2;
+    return -fma(c.minv_a2[0], q0[0], c.minv_a2[1] * q0[1]) * c.inv_a2_minv_a2;
 }
 
 // §3: thrust and torque of one rotor at pitch θ and speed ω. u solves
 // a·u² + b·u + c = 0 (a = 2ρA, b = KωR²/2 − a·v_c, c = −Kθω²R³/3);
 // T = K(θω²R³/3 − uωR²/2); Q = K(θuωR³/3 − u²R²/2) + K_d·ω²R⁴/4.
 fn rotor(theta: real, om: real) -> vec2<real> {
-    let b = c.k_r2_half * om - c.aero_a_vc;
+    let b = fma(c.k_r2_half, om, -c.aero_a_vc);
     let minus_c = c.k_r3_third * theta * om * om;
-    let disc = max(b * b + c.aero_4a * minus_c, 0.0);
-    let inflow = (-b + sqrt(disc)) * c.aero_inv_2a;
-    let thrust = minus_c - c.k_r2_half * inflow * om;
-    let torque = c.k_r3_third * theta * inflow * om - c.k_r2_half * inflow * inflow
-        + c.kd_r4_quarter * om * om;
+    let disc = max(fma(b, b, c.aero_4a * minus_c), 0.0);
+    let inflow = (sqrt(disc) - b) * c.aero_inv_2a;
+    let thrust = fma(-c.k_r2_half * inflow, om, minus_c);
+    let torque = fma(
+        c.kd_r4_quarter * om,
+        om,
+        fma(c.k_r3_third * theta * inflow, om, -(c.k_r2_half * inflow * inflow)),
+    );
     return vec2<real>(thrust, torque);
 }
 
@@ -290,7 +300,7 @@ fn rhs(u: Controls, y: array<real, 11>, r: Regime) -> Eval {
     let mode = r.mode;
     // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
     let w = y[OMEGA_E] * c.inv_speed_rated;
-    let shape = max(c.p1 + c.p2 * w - c.p3 * w * w, 0.0);
+    let shape = max(fma(-(c.p3 * w), w, fma(c.p2, w, c.p1)), 0.0);
     let full = select(0.0, c.torque_rated * shape, w > 0.0);
     let pl = planetary(y, r.owc);
     let engine_torque = y[TE1] + y[TE2];
@@ -302,16 +312,16 @@ fn rhs(u: Controls, y: array<real, 11>, r: Regime) -> Eval {
     let lambda = lambda_of(pl.q0);
     let tau_f = select(-c.mu_d * u.normal * mode, lambda, mode == 0.0);
     // (ω_S', ω_C') = M⁻¹(Q0 + a2·τ_f).
-    let g0 = pl.q0[0] + c.a2[0] * tau_f;
-    let g1 = pl.q0[1] + c.a2[1] * tau_f;
+    let g0 = fma(c.a2[0], tau_f, pl.q0[0]);
+    let g1 = fma(c.a2[1], tau_f, pl.q0[1]);
 
     var e: Eval;
-    e.d[TE1] = (u.fuel1 * full - y[TE1]) * c.inv_lag;
-    e.d[TE2] = (u.fuel2 * full - y[TE2]) * c.inv_lag;
+    e.d[TE1] = fma(u.fuel1, full, -y[TE1]) * c.inv_lag;
+    e.d[TE2] = fma(u.fuel2, full, -y[TE2]) * c.inv_lag;
     e.d[OMEGA_E] = (engine_torque - pl.t_in) * c.inv_je;
     e.d[PHI_IN] = y[OMEGA_E] - y[OMEGA_S];
-    e.d[OMEGA_S] = c.minv[0] * g0 + c.minv[1] * g1;
-    e.d[OMEGA_C] = c.minv[1] * g0 + c.minv[2] * g1;
+    e.d[OMEGA_S] = fma(c.minv[0], g0, c.minv[1] * g1);
+    e.d[OMEGA_C] = fma(c.minv[1], g0, c.minv[2] * g1);
     e.d[DELTA] = pl.delta_rate;
     e.d[PHI1] = pl.mast_in - y[OMEGA_M1];
     e.d[PHI2] = pl.mast_in - y[OMEGA_M2];
@@ -359,7 +369,7 @@ fn sample(k: u32, sg: array<real, 11>) {
 fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
     var out: array<real, 11>;
     for (var i = 0u; i < N; i++) {
-        out[i] = y[i] + h * f[i];
+        out[i] = fma(h, f[i], y[i]);
     }
     return out;
 }
@@ -392,7 +402,7 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
     var u_half = u0;
     var u1 = u0;
     if !flat {
-        u_half = controls_at(kf, phi + 0.5 * span_);
+        u_half = controls_at(kf, fma(0.5, span_, phi));
         u1 = controls_at(kf, stop);
     }
     let e2 = rhs(u_half, axpy(y, e1.d, half), r);
@@ -400,22 +410,25 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
     let e4 = rhs(u1, axpy(y, e3.d, h), r);
     // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation. WGSL
     // cannot mark an operation precise, and Vulkan compilers may simplify
-    // (y + inc) − y to inc (Mesa's does), which zeroes the carry; y·one, with
-    // `one` = 1 unknown to the compiler, blocks that and changes no bit.
+    // (y + inc) − y to inc (Mesa's does), which zeroes the carry;
+    // fma(y, −one, y + inc), with `one` = 1 unknown to the compiler, blocks
+    // that and changes no bit (y·one is exact, so it rounds once, as the
+    // difference does).
     let one = real(bitcast<f32>(span.one));
     var out: Sub;
     for (var i = 0u; i < N; i++) {
+        let sum = fma(2.0, e2.d[i] + e3.d[i], e1.d[i]) + e4.d[i];
         if !COMPENSATED {
-            out.y[i] = y[i] + sixth * (e1.d[i] + 2.0 * (e2.d[i] + e3.d[i]) + e4.d[i]);
+            out.y[i] = fma(sixth, sum, y[i]);
             out.carry[i] = 0.0;
             continue;
         }
-        let inc = sixth * (e1.d[i] + 2.0 * (e2.d[i] + e3.d[i]) + e4.d[i]) + carry_in[i];
+        let inc = fma(sixth, sum, carry_in[i]);
         out.y[i] = y[i] + inc;
-        out.carry[i] = inc - (out.y[i] - y[i] * one);
+        out.carry[i] = inc - fma(y[i], -one, out.y[i]);
     }
     out.u1 = u1;
-    out.energy = sixth * (slip(e1.sg, slipping) + 2.0 * (slip(e2.sg, slipping) + slip(e3.sg, slipping)) + slip(e4.sg, slipping));
+    out.energy = sixth * (fma(2.0, slip(e2.sg, slipping) + slip(e3.sg, slipping), slip(e1.sg, slipping)) + slip(e4.sg, slipping));
     return out;
 }
 
@@ -426,7 +439,7 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
 // separating (reload), else none.
 fn guards(r: Regime, y: array<real, 11>, normal: real) -> array<real, 3> {
     let pl = planetary(y, r.owc);
-    let hold = c.mu_s * normal - abs(lambda_of(pl.q0));
+    let hold = fma(c.mu_s, normal, -abs(lambda_of(pl.q0)));
     let loaded = r.owc == OWC_LOADED;
     let separating = r.owc == OWC_SEPARATING;
     let owc = select(select(pl.omega_r1, -y[DELTA], separating), pl.owc_raw, loaded);
@@ -474,11 +487,12 @@ fn check_finite(y: array<real, 11>) {
 fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: array<real, 11>, h: real, theta: real) -> array<real, 11> {
     let tm1 = theta - 1.0;
     let bump = theta * tm1;
+    let lin = fma(-2.0, theta, 1.0);
     var out: array<real, 11>;
     for (var i = 0u; i < N; i++) {
         let diff = y1[i] - y0[i];
-        out[i] = y0[i] + theta * diff
-            + bump * ((1.0 - 2.0 * theta) * diff + tm1 * h * f0[i] + theta * h * f1[i]);
+        let shape = fma(theta * h, f1[i], fma(tm1 * h, f0[i], lin * diff));
+        out[i] = fma(bump, shape, fma(theta, diff, y0[i]));
     }
     return out;
 }
@@ -487,7 +501,7 @@ fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: arra
 fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, f0: array<real, 11>, sub: Sub, f1: array<real, 11>, theta: real) -> real {
     let h = (stop - phi) * H;
     let yt = dense(y0, f0, sub.y, f1, h, theta);
-    let ut = controls_at(kf, phi + theta * (stop - phi));
+    let ut = controls_at(kf, fma(theta, stop - phi, phi));
     return guards(r, yt, ut.normal)[i];
 }
 
@@ -572,11 +586,11 @@ fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
     // The inelastic lock: ω ← ω − M⁻¹a2·(a2·ω)/(a2ᵀM⁻¹a2), tried where R2
     // reached zero; at an unlock it removes what rounding left of ω_R2.
     let project = reached || unlock;
-    let omega_r2 = c.a2[0] * yn[OMEGA_S] + c.a2[1] * yn[OMEGA_C];
+    let omega_r2 = fma(c.a2[0], yn[OMEGA_S], c.a2[1] * yn[OMEGA_C]);
     let jump = omega_r2 * c.inv_a2_minv_a2;
     var ye = yn;
-    ye[OMEGA_S] = select(yn[OMEGA_S], yn[OMEGA_S] - c.minv_a2[0] * jump, project);
-    ye[OMEGA_C] = select(yn[OMEGA_C], yn[OMEGA_C] - c.minv_a2[1] * jump, project);
+    ye[OMEGA_S] = select(yn[OMEGA_S], fma(-c.minv_a2[0], jump, yn[OMEGA_S]), project);
+    ye[OMEGA_C] = select(yn[OMEGA_C], fma(-c.minv_a2[1], jump, yn[OMEGA_C]), project);
     let lambda = lambda_of(planetary(ye, owc).q0);
     let normal = end.u1.normal;
     let holds = abs(lambda) <= c.mu_s * normal;
@@ -674,7 +688,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
             for (var i = 0u; i < GUARDS; i++) {
                 fired[i] = theta[i] == earliest;
             }
-            let at_event = phi + earliest * (stop - phi);
+            let at_event = fma(earliest, stop - phi, phi);
             end = rk4(kf, phi, at_event, y, s.carry, r, u, rhs(u, y, r), false);
             at = at_event;
         }
@@ -733,7 +747,6 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     run = r;
-    load_per_run(r);
     s = states[r];
     next_kink = c.kink_step[u32(s.kink)];
     next_kink_frac = c.kink_frac[u32(s.kink)];

@@ -19,22 +19,26 @@ const LN2_LO: real = 1.9082149292705877e-10;
 
 fn exp_poly(r: real) -> real {
     var p: real = 1.0 / 479001600.0;
-    p = p * r + 1.0 / 39916800.0;
-    p = p * r + 1.0 / 3628800.0;
-    p = p * r + 1.0 / 362880.0;
-    p = p * r + 1.0 / 40320.0;
-    p = p * r + 1.0 / 5040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    return p * r + 1.0;
+    p = fma(p, r, 1.0 / 39916800.0);
+    p = fma(p, r, 1.0 / 3628800.0);
+    p = fma(p, r, 1.0 / 362880.0);
+    p = fma(p, r, 1.0 / 40320.0);
+    p = fma(p, r, 1.0 / 5040.0);
+    p = fma(p, r, 1.0 / 720.0);
+    p = fma(p, r, 1.0 / 120.0);
+    p = fma(p, r, 1.0 / 24.0);
+    p = fma(p, r, 1.0 / 6.0);
+    p = fma(p, r, 0.5);
+    p = fma(p, r, 1.0);
+    return fma(p, r, 1.0);
 }
 
-// Vulkan has no 64-bit bitcast to test the exponent bits; a NaN fails the
-// comparison and an infinity exceeds the largest finite double.
+// From the exponent bits, as the f32 prelude: Vulkan lets a compiler assume
+// no NaN or infinity unless SignedZeroInfNanPreserve is declared (naga
+// declares nothing), so a float comparison such as |x| ≤ DBL_MAX may fold to
+// true; the integer test cannot. The bitcast to u64 needs SHADER_INT64, which
+// the f64 kernel requires with SHADER_F64 (naga bitcasts only between types
+// of one size and shape, so not to vec2<u32>).
 fn is_finite(x: real) -> bool {
-    return abs(x) <= 1.7976931348623157e308;
+    return (bitcast<u64>(x) & 0x7ff0000000000000lu) != 0x7ff0000000000000lu;
 }

@@ -12,6 +12,20 @@ use crate::model::Model;
 /// Steps advanced between progress reports.
 const SLICE_STEPS: usize = 2_000;
 
+/// Why a batch did not come back: only a device fails this way (the CPU
+/// backends never do; a run that fails numerically is an outcome with a
+/// status, not this). The command line exits 1 on it, naming the adapter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeviceError {
+    #[error("the GPU `{adapter}` was lost: {reason}")]
+    Lost { adapter: String, reason: String },
+    #[error("the GPU `{adapter}` hung: a submission did not finish within {seconds} s")]
+    Hung { adapter: String, seconds: u64 },
+}
+
+/// A batch's outcomes, or the device that failed it.
+pub type Outcomes = Result<Vec<Outcome>, DeviceError>;
+
 /// A way to integrate batches of runs.
 pub trait Backend: Sync {
     /// `cpu`, `gpu` or `reference`.
@@ -21,18 +35,18 @@ pub trait Backend: Sync {
     fn precision(&self) -> Precision;
     /// A batch size that keeps the device busy for about a second.
     fn chunk_runs(&self) -> usize;
+    /// Seconds this backend has spent compiling kernels so far (the GPU's
+    /// shader modules and pipelines; nothing on the CPU).
+    fn compile_s(&self) -> f64 {
+        0.0
+    }
     /// Integrates every model (sharing sim.dt, sim.t_end and the windows),
     /// calling `progress(fraction)` as the time span advances; computes the
     /// responses `record` keeps (the others are None).
-    fn run_recording(
-        &self,
-        models: &[Model],
-        record: &Record,
-        progress: &dyn Fn(f64),
-    ) -> Vec<Outcome>;
+    fn run_recording(&self, models: &[Model], record: &Record, progress: &dyn Fn(f64)) -> Outcomes;
 
     /// [`Backend::run_recording`] with every response.
-    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outcome> {
+    fn run(&self, models: &[Model], progress: &dyn Fn(f64)) -> Outcomes {
         self.run_recording(models, &Record::all(), progress)
     }
 }
@@ -85,19 +99,33 @@ impl Backend for CpuLockstep {
         16 * 16 * rayon::current_num_threads()
     }
 
-    fn run_recording(
-        &self,
-        models: &[Model],
-        record: &Record,
-        progress: &dyn Fn(f64),
-    ) -> Vec<Outcome> {
-        run_lockstep(models, self.precision, record, progress)
+    fn run_recording(&self, models: &[Model], record: &Record, progress: &dyn Fn(f64)) -> Outcomes {
+        Ok(run_lockstep(models, self.precision, record, progress))
     }
 }
 
 /// The f64 reference integrator, one run per task.
 pub struct Reference {
     pub tolerance: reference::Tolerance,
+}
+
+impl Reference {
+    /// [`Backend::run_recording`], which cannot fail here. The reference
+    /// integrator computes every response; `record` changes nothing but
+    /// which are returned.
+    pub fn outcomes(
+        &self,
+        models: &[Model],
+        record: &Record,
+        progress: &dyn Fn(f64),
+    ) -> Vec<Outcome> {
+        let out = models
+            .par_iter()
+            .map(|m| reference::run(m, self.tolerance).outcome.keeping(record))
+            .collect();
+        progress(1.0);
+        out
+    }
 }
 
 impl Backend for Reference {
@@ -117,20 +145,8 @@ impl Backend for Reference {
         8 * rayon::current_num_threads()
     }
 
-    /// The reference integrator computes every response; `record` changes
-    /// nothing but which are returned.
-    fn run_recording(
-        &self,
-        models: &[Model],
-        record: &Record,
-        progress: &dyn Fn(f64),
-    ) -> Vec<Outcome> {
-        let out = models
-            .par_iter()
-            .map(|m| reference::run(m, self.tolerance).outcome.keeping(record))
-            .collect();
-        progress(1.0);
-        out
+    fn run_recording(&self, models: &[Model], record: &Record, progress: &dyn Fn(f64)) -> Outcomes {
+        Ok(self.outcomes(models, record, progress))
     }
 }
 

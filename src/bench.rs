@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 
-use crate::backend::Backend;
+use crate::backend::{Backend, DeviceError};
 use crate::metrics::Record;
 use crate::model::Model;
 use crate::sweep::SweepPlan;
@@ -45,6 +45,9 @@ pub struct Timing {
     pub best_runs_per_s: f64,
     /// Every repetition's wall time, in the order they ran.
     pub walls_s: Vec<f64>,
+    /// Seconds the backend spent compiling its kernels, in the warm-up and
+    /// never in the walls ([`Backend::compile_s`]; 0 on the CPU).
+    pub compile_s: f64,
 }
 
 /// Times `backend` on `models` recording `record` (as a sweep does),
@@ -56,26 +59,28 @@ pub fn time(
     record: &Record,
     repeat: usize,
     progress: &dyn Fn(f64),
-) -> Timing {
-    backend.run_recording(&models[..models.len().min(64)], record, &|_| {});
+) -> Result<Timing, DeviceError> {
+    let compiled = backend.compile_s();
+    backend.run_recording(&models[..models.len().min(64)], record, &|_| {})?;
+    let compile_s = backend.compile_s() - compiled;
     let repeat = repeat.max(1);
-    let walls_s: Vec<f64> = (0..repeat)
+    let walls_s = (0..repeat)
         .map(|i| {
             let start = Instant::now();
             let out = backend.run_recording(models, record, &|f| {
                 progress((i as f64 + f) / repeat as f64)
-            });
+            })?;
             assert_eq!(out.len(), models.len());
-            start.elapsed().as_secs_f64()
+            Ok(start.elapsed().as_secs_f64())
         })
-        .collect();
+        .collect::<Result<Vec<f64>, DeviceError>>()?;
     let mut sorted = walls_s.clone();
     sorted.sort_by(f64::total_cmp);
     // The median of an even count: the slower of the middle two (a
     // repetition that was measured, not an average of two).
     let wall_s = sorted[repeat / 2];
     let steps = models[0].params.steps();
-    Timing {
+    Ok(Timing {
         backend: backend.name().to_string(),
         adapter: backend.adapter(),
         precision: backend.precision().name().to_string(),
@@ -86,5 +91,6 @@ pub fn time(
         steps_per_s: (models.len() * steps) as f64 / wall_s,
         best_runs_per_s: models.len() as f64 / sorted[0],
         walls_s,
-    }
+        compile_s,
+    })
 }

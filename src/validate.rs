@@ -5,7 +5,7 @@
 
 use crate::backend::Backend;
 use crate::integrate::{budget, reference};
-use crate::metrics::{Status, catalogue};
+use crate::metrics::{Record, Status, catalogue};
 use crate::sweep::SweepPlan;
 
 /// `n` run indices spread evenly over `runs` (first and last included); all of
@@ -69,14 +69,14 @@ pub fn validate(
     backend: &dyn Backend,
     samples: usize,
     progress: &dyn Fn(f64),
-) -> Validation {
+) -> Result<Validation, crate::backend::DeviceError> {
     let runs = spread(plan.runs(), samples);
     let models: Vec<_> = runs.iter().map(|&r| plan.model(r)).collect();
-    let got = backend.run(&models, &|f| progress(0.5 * f));
+    let got = backend.run(&models, &|f| progress(0.5 * f))?;
     let reference = crate::backend::Reference {
         tolerance: reference::Tolerance::default(),
     };
-    let want = reference.run(&models, &|f| progress(0.5 + 0.5 * f));
+    let want = reference.outcomes(&models, &Record::all(), &|f| progress(0.5 + 0.5 * f));
     let cat = catalogue();
     let statuses = runs
         .iter()
@@ -140,9 +140,9 @@ pub fn validate(
             c
         })
         .collect();
-    Validation {
+    Ok(Validation {
         runs,
         responses,
         statuses,
-    }
+    })
 }

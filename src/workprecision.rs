@@ -14,9 +14,9 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 
-use crate::backend::{Backend, Reference};
+use crate::backend::{Backend, DeviceError, Reference};
 use crate::integrate::{budget, reference};
-use crate::metrics::{EventMetric, Metric, Outcome, Response, catalogue};
+use crate::metrics::{EventMetric, Metric, Outcome, Record, Response, catalogue};
 use crate::model::{Model, ParamError, Params, Value};
 use crate::sweep::SweepPlan;
 
@@ -195,7 +195,7 @@ pub fn reference_outcomes(models: &[Model], progress: &dyn Fn(f64)) -> Vec<Outco
     Reference {
         tolerance: reference::Tolerance::default(),
     }
-    .run(models, progress)
+    .outcomes(models, &Record::all(), progress)
 }
 
 /// Runs `models` on `backend` (timed, after a warm-up) and compares every
@@ -205,10 +205,10 @@ pub fn measure(
     models: &[Model],
     want: &[Outcome],
     progress: &dyn Fn(f64),
-) -> Point {
-    backend.run(&models[..models.len().min(8)], &|_| {});
+) -> Result<Point, DeviceError> {
+    backend.run(&models[..models.len().min(8)], &|_| {})?;
     let start = Instant::now();
-    let got = backend.run(models, progress);
+    let got = backend.run(models, progress)?;
     let wall = start.elapsed().as_secs_f64();
     let cat = catalogue();
     let mut by_class: Vec<Vec<(usize, f64)>> = vec![Vec::new(); Class::ALL.len()];
@@ -238,7 +238,7 @@ pub fn measure(
         });
     }
     let steps = models[0].params.steps();
-    Point {
+    Ok(Point {
         dt: models[0].params.dt,
         backend: backend.name().to_string(),
         precision: backend.precision().name().to_string(),
@@ -252,5 +252,5 @@ pub fn measure(
             .map(|(&c, e)| (c, Spread::of(e)))
             .collect(),
         responses,
-    }
+    })
 }

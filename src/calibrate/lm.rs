@@ -19,6 +19,8 @@
 use faer::Mat;
 use faer::linalg::solvers::SolveLstsq;
 
+use crate::backend::DeviceError;
+
 /// The largest λ tried for a step the linear model predicts to descend
 /// (beyond it the step is below roundoff of u).
 const MAX_LAMBDA: f64 = 1e30;
@@ -86,8 +88,8 @@ pub struct Solution {
 }
 
 /// The residual map of a batch of points: r at each (None where it cannot
-/// be simulated).
-pub type Eval<'a> = dyn FnMut(&[Vec<f64>]) -> Vec<Option<Vec<f64>>> + 'a;
+/// be simulated), or the device that failed the batch.
+pub type Eval<'a> = dyn FnMut(&[Vec<f64>]) -> Result<Vec<Option<Vec<f64>>>, DeviceError> + 'a;
 
 /// A neighbour of the trial point: its offset in the batch and its step.
 type Side = Option<(usize, f64)>;
@@ -128,7 +130,7 @@ pub fn solve(
     settings: Settings,
     eval: &mut Eval<'_>,
     progress: &mut dyn FnMut(usize, usize, f64),
-) -> Vec<Solution> {
+) -> Result<Vec<Solution>, DeviceError> {
     let mut states: Vec<State> = starts
         .iter()
         .map(|s| State {
@@ -159,7 +161,7 @@ pub fn solve(
             .iter()
             .map(|&i| stencil(&states[i], settings.step, &mut points))
             .collect();
-        let values = eval(&points);
+        let values = eval(&points)?;
         for (&i, st) in active.iter().zip(&stencils) {
             update(&mut states[i], st, &values, settings);
         }
@@ -167,7 +169,7 @@ pub fn solve(
         let best = states.iter().map(|s| s.cost).fold(f64::INFINITY, f64::min);
         progress(iteration, active.len(), best);
     }
-    states
+    Ok(states
         .into_iter()
         .map(|s| Solution {
             first: s.start.u,
@@ -179,7 +181,7 @@ pub fn solve(
             stop: s.stop.expect("every problem stops"),
             suspect: s.suspect,
         })
-        .collect()
+        .collect())
 }
 
 /// The trial point and its neighbours ±h along every free coordinate,
@@ -453,10 +455,11 @@ mod tests {
             SETTINGS,
             &mut |p| {
                 batches += 1;
-                rosenbrock(p)
+                Ok(rosenbrock(p))
             },
             &mut |_, _, _| {},
-        );
+        )
+        .unwrap();
         let s = &got[0];
         assert!(
             (s.u[0] - 0.75).abs() < 1e-9 && (s.u[1] - 0.75).abs() < 1e-9,
@@ -488,9 +491,10 @@ mod tests {
                 },
             ],
             SETTINGS,
-            &mut |p| f(p),
+            &mut |p| Ok(f(p)),
             &mut |_, _, _| {},
-        );
+        )
+        .unwrap();
         assert_eq!(got[0].u[0], 0.0);
         assert!((got[0].u[1] - 0.3).abs() < 1e-12);
         assert_eq!(got[1].u[0], 0.9);
@@ -529,9 +533,10 @@ mod tests {
                 held: vec![false],
             }],
             SETTINGS,
-            &mut |p| vec![None; p.len()],
+            &mut |p| Ok(vec![None; p.len()]),
             &mut |_, _, _| {},
-        );
+        )
+        .unwrap();
         assert_eq!(got[0].stop, Stop::Failed);
         assert!(got[0].cost.is_infinite());
     }

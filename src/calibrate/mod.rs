@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-use crate::backend::Backend;
+use crate::backend::{Backend, DeviceError};
 use crate::integrate::Precision;
 use crate::sweep::design;
 use file::Problem;
@@ -32,11 +32,13 @@ use profile::Profile;
 use residual::Residuals;
 use uncertainty::Uncertainty;
 
-/// A calibration that ran but found nothing.
+/// A calibration that found nothing, or whose device failed.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CalibrateError {
     #[error("{0}: no start can be simulated: every start has a test whose run is not ok")]
     NoStart(String),
+    #[error(transparent)]
+    Device(#[from] DeviceError),
 }
 
 /// The difference step in scaled coordinates and the relative noise of one
@@ -107,7 +109,7 @@ impl<'a> Counted<'a> {
     }
 
     /// One batch: every point's residuals.
-    fn eval(&mut self, points: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
+    fn eval(&mut self, points: &[Vec<f64>]) -> Result<Vec<Option<Vec<f64>>>, DeviceError> {
         let runs = points.len() * self.residuals.runs_per_point();
         self.work.batches += 1;
         self.work.runs += runs;
@@ -188,7 +190,7 @@ pub fn calibrate(
                 2.0 * best
             ))
         },
-    );
+    )?;
     let fit_work = fit.done();
     let best = (0..solved.len())
         .min_by(|&a, &b| solved[a].cost.total_cmp(&solved[b].cost))
@@ -205,7 +207,7 @@ pub fn calibrate(
         .map(|(r, row)| row.measured + r * row.sd)
         .collect();
     let before = residuals
-        .simulate(std::slice::from_ref(&problem.start()))
+        .simulate(std::slice::from_ref(&problem.start()))?
         .pop()
         .flatten();
     let uncertainty = uncertainty::analyse(
@@ -243,7 +245,7 @@ pub fn calibrate(
                     "profiles: iteration {it}: {active} problems active"
                 ))
             },
-        );
+        )?;
         (Some(out), counted.done())
     } else {
         (None, Work::default())

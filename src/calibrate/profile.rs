@@ -9,6 +9,7 @@
 use super::file::Parameter;
 use super::lm::{self, Start};
 use super::uncertainty::DELTA_CHI2_95;
+use crate::backend::DeviceError;
 
 /// The narrowest half-width of a profile's grid in scaled coordinates: a
 /// hundred difference steps (f64), so a nearly exact fit still gets a
@@ -76,7 +77,7 @@ pub fn profiles(
     settings: lm::Settings,
     eval: &mut lm::Eval<'_>,
     progress: &mut dyn FnMut(usize, usize, f64),
-) -> Vec<Profile> {
+) -> Result<Vec<Profile>, DeviceError> {
     let p = u_hat.len();
     let mut starts = Vec::new();
     for (j, grid) in grids.iter().enumerate() {
@@ -88,9 +89,9 @@ pub fn profiles(
             starts.push(Start { u, held });
         }
     }
-    let solved = lm::solve(&starts, settings, eval, progress);
+    let solved = lm::solve(&starts, settings, eval, progress)?;
     let mut it = solved.into_iter();
-    grids
+    Ok(grids
         .iter()
         .enumerate()
         .map(|(j, grid)| {
@@ -117,7 +118,7 @@ pub fn profiles(
                 high95,
             }
         })
-        .collect()
+        .collect())
 }
 
 /// Where Δ first reaches the threshold walking out from the estimate on

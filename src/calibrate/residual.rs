@@ -9,7 +9,7 @@
 use rayon::prelude::*;
 
 use super::file::Problem;
-use crate::backend::Backend;
+use crate::backend::{Backend, DeviceError};
 use crate::integrate::{self, Method, Precision};
 use crate::metrics::{Record, Status, grid_time};
 use crate::model::Model;
@@ -148,7 +148,7 @@ impl<'a> Residuals<'a> {
 
     /// The simulated value of every row at every θ (one batch); None for a
     /// θ where a parameter set is invalid or a run is not `ok`.
-    pub fn simulate(&self, thetas: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
+    pub fn simulate(&self, thetas: &[Vec<f64>]) -> Result<Vec<Option<Vec<f64>>>, DeviceError> {
         let p = self.problem;
         let models: Vec<Option<Vec<Model>>> = thetas
             .iter()
@@ -167,7 +167,7 @@ impl<'a> Residuals<'a> {
         let mut outcomes = if batch.is_empty() {
             Vec::new()
         } else {
-            self.backend.run_recording(&batch, &self.record, &|_| {})
+            self.backend.run_recording(&batch, &self.record, &|_| {})?
         }
         .into_iter();
         let responses: Vec<Option<Vec<Vec<Option<f64>>>>> = models
@@ -184,7 +184,7 @@ impl<'a> Residuals<'a> {
             })
             .collect();
         let traces = self.traces(thetas);
-        responses
+        Ok(responses
             .into_iter()
             .zip(traces)
             .map(|(resp, tr)| {
@@ -202,15 +202,16 @@ impl<'a> Residuals<'a> {
                     .collect::<Option<Vec<f64>>>()
                     .filter(|v| v.iter().all(|x| x.is_finite()))
             })
-            .collect()
+            .collect())
     }
 
     /// The weighted residuals at every θ.
-    pub fn residuals(&self, thetas: &[Vec<f64>]) -> Vec<Option<Vec<f64>>> {
-        self.simulate(thetas)
+    pub fn residuals(&self, thetas: &[Vec<f64>]) -> Result<Vec<Option<Vec<f64>>>, DeviceError> {
+        Ok(self
+            .simulate(thetas)?
             .into_iter()
             .map(|sim| Some(self.weigh(&sim?)))
-            .collect()
+            .collect())
     }
 
     /// (simulated − measured)/sd per row.

@@ -118,7 +118,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     for b in &backends {
         eprintln!("bench: {}", runs_line(&plan.name, runs, b.as_ref()));
         let record = Record::of(&plan.responses);
-        let t = bench::time(b.as_ref(), &models, &record, args.repeat, &|_| {});
+        let t = bench::time(b.as_ref(), &models, &record, args.repeat, &|_| {})?;
         if args.repeat == 1 {
             eprintln!(
                 "bench: {}: {:.3} s, {:.0} runs/s, {:.3e} steps/s",
@@ -165,7 +165,7 @@ fn work_precision(args: &Args) -> Result<(), Failure> {
         );
         let want = workprecision::reference_outcomes(&models, &|_| {});
         for b in &backends {
-            let p = workprecision::measure(b.as_ref(), &models, &want, &|_| {});
+            let p = workprecision::measure(b.as_ref(), &models, &want, &|_| {})?;
             eprintln!(
                 "bench: dt = {} ms, {} {}: {:.0} runs/s, worst relative error {:.2e}, event times {:.2e} s",
                 report::short(dt * 1e3),

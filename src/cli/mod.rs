@@ -189,6 +189,7 @@ macro_rules! classify {
     };
 }
 
+use shiftsweep::backend::DeviceError;
 use shiftsweep::calibrate::CalibrateError;
 use shiftsweep::calibrate::file::CalError;
 use shiftsweep::gpu::{AdapterError, GpuError};
@@ -212,7 +213,7 @@ use shiftsweep::sweep::shard::ShardEnvError;
 classify!(Input: Usage, SpecError, PlanError, ParamError, DataError, TableError, FitError,
     LatticeError, ObjectiveError, ShardEnvError, UnknownIsa, CalError);
 classify!(Failed: std::io::Error, serde_json::Error, MapError, PlotError, StudyError,
-    status::Incomplete, CalibrateError);
+    status::Incomplete, CalibrateError, DeviceError);
 
 impl Classify for SlurmError {
     fn kind(&self) -> Kind {
@@ -233,7 +234,7 @@ impl Classify for RunError {
     fn kind(&self) -> Kind {
         match self {
             RunError::Resume { .. } => Kind::Input,
-            RunError::Io { .. } | RunError::Samples(_) => Kind::Failed,
+            RunError::Io { .. } | RunError::Samples(_) | RunError::Device(_) => Kind::Failed,
         }
     }
 }
@@ -265,9 +266,10 @@ impl Classify for PipelineError {
             | PipelineError::Objective(_)
             | PipelineError::Grid { .. }
             | PipelineError::Fresh(_) => Kind::Input,
-            PipelineError::Map(_) | PipelineError::Plot(_) | PipelineError::Io { .. } => {
-                Kind::Failed
-            }
+            PipelineError::Map(_)
+            | PipelineError::Plot(_)
+            | PipelineError::Io { .. }
+            | PipelineError::Device(_) => Kind::Failed,
         }
     }
 }

@@ -33,7 +33,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         "{}, and on the f64 reference",
         runs_line(&plan.name, runs, backend.as_ref())
     );
-    let v = validate::validate(&plan, backend.as_ref(), args.samples, &|_| {});
+    let v = validate::validate(&plan, backend.as_ref(), args.samples, &|_| {})?;
     if args.json {
         print_json(&v)?;
     } else {

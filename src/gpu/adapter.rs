@@ -26,7 +26,7 @@ pub enum AdapterError {
     NoMatch { name: String, found: String },
     #[error("no hardware GPU adapter (found: {found})")]
     SoftwareOnly { found: String },
-    #[error("adapter `{adapter}` lacks SHADER_F64, needed by --precision f64")]
+    #[error("adapter `{adapter}` lacks SHADER_F64 or SHADER_INT64, needed by --precision f64")]
     NoF64 { adapter: String },
 }
 
@@ -105,6 +105,10 @@ pub fn choose(
     candidates
         .into_iter()
         .map(|(_, a)| a)
-        .find(|a| !wants_f64 || a.features().contains(wgpu::Features::SHADER_F64))
+        .find(|a| {
+            !wants_f64
+                || a.features()
+                    .contains(super::kernel::features(Precision::F64))
+        })
         .ok_or(AdapterError::NoF64 { adapter: first })
 }

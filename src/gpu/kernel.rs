@@ -5,14 +5,15 @@
 //! software adapters), readback of the accumulators (unpacked in parallel). A batch is split into parts where one storage buffer or one
 //! dispatch could not hold it, and into waves where the device memory would not.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use wgpu::util::DeviceExt;
 
+use super::cache::{self, DiskCache};
 use super::layout::{self, Span, StateLayout, Varying};
 use super::specialise::{Variant, source};
+use crate::backend::{DeviceError, Outcomes};
 use crate::integrate::Precision;
 use crate::integrate::consts::RunConsts;
 use crate::integrate::lockstep::Grid;
@@ -25,8 +26,18 @@ const WORKGROUP: u32 = 64;
 /// Windows), long enough that submission overhead vanishes, often enough for
 /// progress.
 const DISPATCH_TARGET: Duration = Duration::from_millis(150);
-/// Steps of the first dispatch, before its timing is known.
+/// Steps of the first dispatch, before its timing is known, and of the first
+/// one inside a shift window (its steps cost a multiple of a flat step's:
+/// passes, located switches, divergent invocations).
 const FIRST_STEPS: u32 = 32;
+/// The most a dispatch grows over the last one: a chunk sized on cheap steps
+/// that runs into dearer ones overshoots the target by at most this factor
+/// times their cost ratio.
+const MAX_GROWTH: f64 = 2.0;
+/// How long the host waits for one submission before it calls the device
+/// hung: 200 times [`DISPATCH_TARGET`], far beyond any dispatch this sizing
+/// makes, and short of a Slurm task's patience.
+const DISPATCH_TIMEOUT: Duration = Duration::from_secs(30);
 /// The most steps of one dispatch on a software adapter. Mesa's llvmpipe
 /// (lavapipe) ends any invocation's loops after 65,535 iterations in all,
 /// inner loops counted (found here: 4,096 steps per dispatch run, 8,192 do
@@ -42,6 +53,15 @@ fn max_steps(device: wgpu::DeviceType) -> u32 {
         _ => u32::MAX,
     }
 }
+/// The device features the kernel needs in `precision`: f64 arithmetic, and
+/// 64-bit integers for its non-finite test on the bits (real_f64.wgsl).
+pub fn features(precision: Precision) -> wgpu::Features {
+    match precision {
+        Precision::F32 => wgpu::Features::empty(),
+        Precision::F64 => wgpu::Features::SHADER_F64 | wgpu::Features::SHADER_INT64,
+    }
+}
+
 /// The most device memory one wave of parts may take.
 const WAVE_BYTES: u64 = 2 << 30;
 
@@ -66,6 +86,14 @@ pub struct Kernel {
     layout: wgpu::PipelineLayout,
     bind_layout: wgpu::BindGroupLayout,
     pipelines: Mutex<Vec<(GridKey, Variant, wgpu::ComputePipeline)>>,
+    /// The wall time spent building pipelines (naga's translation and the
+    /// driver's compilation), all variants together.
+    compile: Mutex<Duration>,
+    /// The driver's compiled pipelines on disk, where the adapter keeps them.
+    disk: Option<DiskCache>,
+    /// Why the device failed, once it has: its loss, or an error wgpu
+    /// raised outside any scope (out of memory, a failed submission).
+    failure: Arc<Mutex<Option<String>>>,
 }
 
 /// What a pipeline is specialised on.
@@ -91,10 +119,7 @@ impl Kernel {
     pub fn new(adapter: wgpu::Adapter, precision: Precision) -> Result<Kernel, OpenError> {
         let info = adapter.get_info();
         let limits = adapter.limits();
-        let features = match precision {
-            Precision::F32 => wgpu::Features::empty(),
-            Precision::F64 => wgpu::Features::SHADER_F64,
-        };
+        let features = features(precision) | cache::features(&adapter);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("shiftsweep"),
             required_features: features,
@@ -106,6 +131,19 @@ impl Kernel {
             adapter: info.name.clone(),
             source,
         })?;
+        // A lost device, or an error wgpu would otherwise panic on, is kept
+        // and returned by the batch that meets it (`Kernel::check`).
+        let failure = Arc::new(Mutex::new(None::<String>));
+        let keep = |failure: &Arc<Mutex<Option<String>>>, reason: String| {
+            let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
+            f.get_or_insert(reason);
+        };
+        let lost = failure.clone();
+        device.set_device_lost_callback(move |why, message| {
+            keep(&lost, format!("{why:?}: {message}"));
+        });
+        let errors = failure.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| keep(&errors, e.to_string())));
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
@@ -138,8 +176,8 @@ impl Kernel {
             bind_group_layouts: &[Some(&bind_layout)],
             immediate_size: 0,
         });
+        let disk = DiskCache::open(&device, &info);
         Ok(Kernel {
-            device,
             queue,
             info,
             precision,
@@ -150,6 +188,10 @@ impl Kernel {
             layout,
             bind_layout,
             pipelines: Mutex::new(Vec::new()),
+            compile: Mutex::new(Duration::ZERO),
+            disk,
+            device,
+            failure,
         })
     }
 
@@ -159,6 +201,17 @@ impl Kernel {
 
     pub fn precision(&self) -> Precision {
         self.precision
+    }
+
+    /// Destroys the device, as a driver reset or a hung device does: every
+    /// later batch fails with [`DeviceError::Lost`] (the failure path's test).
+    pub fn destroy(&self) {
+        self.device.destroy();
+    }
+
+    /// The wall time spent building pipelines so far.
+    pub fn compile_time(&self) -> Duration {
+        *self.compile.lock().expect("compile timer")
     }
 
     /// The most runs one part (one storage buffer, one dispatch) holds, for
@@ -182,6 +235,7 @@ impl Kernel {
         if let Some((_, _, p)) = cache.iter().find(|(k, v, _)| *k == key && v == variant) {
             return p.clone();
         }
+        let start = Instant::now();
         let module = self
             .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -210,8 +264,12 @@ impl Kernel {
                     constants: &constants,
                     zero_initialize_workgroup_memory: false,
                 },
-                cache: None,
+                cache: self.disk.as_ref().map(DiskCache::cache),
             });
+        *self.compile.lock().expect("compile timer") += start.elapsed();
+        if let Some(disk) = &self.disk {
+            disk.save();
+        }
         cache.push((key, variant.clone(), p.clone()));
         p
     }
@@ -226,7 +284,10 @@ impl Kernel {
         record: &Record,
         part_runs: usize,
         progress: &dyn Fn(f64),
-    ) -> Vec<Outcome> {
+    ) -> Outcomes {
+        // A loss the device already knows of runs its callback here.
+        let _ = self.device.poll(wgpu::PollType::Poll);
+        self.check()?;
         let grid = Grid::of(models)
             .expect("a plan's runs share the grid")
             .recording(*record);
@@ -263,11 +324,23 @@ impl Kernel {
                 .collect();
             self.advance(&parts, &pipeline, &grid, &|f| {
                 progress((done + f * wave.len() as f64) / total)
-            });
-            out.extend(self.read_back(&parts, &grid, &state));
+            })?;
+            out.extend(self.read_back(&parts, &grid, &state)?);
             progress((done / total) + share);
         }
-        out
+        Ok(out)
+    }
+
+    /// The device's failure, where it has failed.
+    fn check(&self) -> Result<(), DeviceError> {
+        let failure = self.failure.lock().unwrap_or_else(|p| p.into_inner());
+        match &*failure {
+            Some(reason) => Err(DeviceError::Lost {
+                adapter: self.info.name.clone(),
+                reason: reason.clone(),
+            }),
+            None => Ok(()),
+        }
     }
 
     /// The batch's shared constants, one copy (those of its first run: a
@@ -275,12 +348,24 @@ impl Kernel {
     fn batch_buffer(&self, consts: &[f64]) -> wgpu::Buffer {
         let mut image = Vec::new();
         self.push(&mut image, consts);
-        self.device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("batch"),
-                contents: &image,
-                usage: wgpu::BufferUsages::STORAGE,
-            })
+        self.buffer_with("batch", &image, wgpu::BufferUsages::STORAGE)
+    }
+
+    /// A buffer holding `contents`, written through the queue (wgpu's
+    /// `create_buffer_init` maps it at creation and panics where the device
+    /// is lost; a write is an error the device keeps, [`Kernel::check`]).
+    fn buffer_with(&self, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+        let align = wgpu::COPY_BUFFER_ALIGNMENT as usize;
+        let mut padded = contents.to_vec();
+        padded.resize(contents.len().div_ceil(align).max(1) * align, 0);
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: padded.len() as u64,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        self.queue.write_buffer(&buffer, 0, &padded);
+        buffer
     }
 
     /// Appends elements, rounded once to the kernel's precision, to an image.
@@ -313,20 +398,12 @@ impl Kernel {
             .collect();
         let consts: Vec<u8> = images.iter().flat_map(|(c, _)| c.iter().copied()).collect();
         let states: Vec<u8> = images.iter().flat_map(|(_, s)| s.iter().copied()).collect();
-        let consts = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("per_run"),
-                contents: &consts,
-                usage: wgpu::BufferUsages::STORAGE,
-            });
-        let states = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("states"),
-                contents: &states,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            });
+        let consts = self.buffer_with("per_run", &consts, wgpu::BufferUsages::STORAGE);
+        let states = self.buffer_with(
+            "states",
+            &states,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        );
         let span = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("span"),
             size: std::mem::size_of::<Span>() as u64,
@@ -372,13 +449,16 @@ impl Kernel {
         pipeline: &wgpu::ComputePipeline,
         grid: &Grid,
         progress: &dyn Fn(f64),
-    ) {
+    ) -> Result<(), DeviceError> {
         let steps = grid.steps as u32;
         let cap = max_steps(self.info.device_type);
         let mut k0 = 0u32;
         let mut chunk = FIRST_STEPS.min(steps);
         while k0 < steps {
-            let k1 = (k0 + chunk).min(steps);
+            if window_starts(grid).contains(&k0) {
+                chunk = chunk.min(FIRST_STEPS);
+            }
+            let k1 = chunk_end(k0, chunk, steps, grid);
             let mut encoder = self.device.create_command_encoder(&Default::default());
             {
                 let mut pass = encoder.begin_compute_pass(&Default::default());
@@ -398,26 +478,44 @@ impl Kernel {
             }
             let start = Instant::now();
             let index = self.queue.submit([encoder.finish()]);
-            self.wait(index);
+            self.wait(index)?;
             let took = start.elapsed().as_secs_f64().max(1e-6);
-            let scale = (DISPATCH_TARGET.as_secs_f64() / took).clamp(0.25, 4.0);
+            let scale = (DISPATCH_TARGET.as_secs_f64() / took).clamp(0.25, MAX_GROWTH);
             chunk = ((f64::from(k1 - k0) * scale) as u32).clamp(1, cap);
             k0 = k1;
             progress(f64::from(k0) / f64::from(steps));
         }
+        Ok(())
     }
 
-    fn wait(&self, index: wgpu::SubmissionIndex) {
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(index),
-                timeout: None,
-            })
-            .expect("the GPU device was lost");
+    /// Waits for submission `index`: at most [`DISPATCH_TIMEOUT`], then the
+    /// device is hung; a device lost meanwhile is an error too.
+    fn wait(&self, index: wgpu::SubmissionIndex) -> Result<(), DeviceError> {
+        let polled = self.device.poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: Some(DISPATCH_TIMEOUT),
+        });
+        self.check()?;
+        match polled {
+            Ok(_) => Ok(()),
+            Err(wgpu::PollError::Timeout) => Err(DeviceError::Hung {
+                adapter: self.info.name.clone(),
+                seconds: DISPATCH_TIMEOUT.as_secs(),
+            }),
+            Err(e) => Err(DeviceError::Lost {
+                adapter: self.info.name.clone(),
+                reason: e.to_string(),
+            }),
+        }
     }
 
     /// Copies every part's states to the host and reduces them to outcomes.
-    fn read_back(&self, parts: &[Part], grid: &Grid, state: &StateLayout) -> Vec<Outcome> {
+    fn read_back(
+        &self,
+        parts: &[Part],
+        grid: &Grid,
+        state: &StateLayout,
+    ) -> Result<Vec<Outcome>, DeviceError> {
         let run_bytes = state.elements() * element_bytes(self.precision);
         let mut encoder = self.device.create_command_encoder(&Default::default());
         let staging: Vec<wgpu::Buffer> = parts
@@ -436,11 +534,15 @@ impl Kernel {
             .collect();
         let index = self.queue.submit([encoder.finish()]);
         for b in &staging {
-            b.map_async(wgpu::MapMode::Read, .., |r| {
-                r.expect("mapping the readback buffer")
+            let failure = self.failure.clone();
+            b.map_async(wgpu::MapMode::Read, .., move |r| {
+                if let Err(e) = r {
+                    let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
+                    f.get_or_insert(format!("mapping the readback buffer: {e}"));
+                }
             });
         }
-        self.wait(index);
+        self.wait(index)?;
         let mut out = Vec::new();
         for b in &staging {
             let view = b
@@ -454,8 +556,23 @@ impl Kernel {
                 state.outcome(&v, grid, self.precision)
             }));
         }
-        out
+        Ok(out)
     }
+}
+
+/// The first steps of the grid's shift windows.
+fn window_starts(grid: &Grid) -> [u32; 2] {
+    grid.windows.map(|(k0, _)| k0 as u32)
+}
+
+/// The end of a dispatch of `chunk` steps from `k0`: cut where a shift window
+/// begins, so that cheap flat steps never size a dispatch of dear ones.
+fn chunk_end(k0: u32, chunk: u32, steps: u32, grid: &Grid) -> u32 {
+    let end = (k0 + chunk).min(steps);
+    window_starts(grid)
+        .into_iter()
+        .filter(|&w| w > k0 && w < end)
+        .fold(end, u32::min)
 }
 
 /// One part of a batch on the device.
@@ -477,6 +594,26 @@ fn element_bytes(p: Precision) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn grid() -> Grid {
+        Grid {
+            dt: 1e-3,
+            steps: 60_000,
+            windows: [(8_000, 20_000), (38_000, 50_000)],
+            record: crate::metrics::Record::all(),
+        }
+    }
+
+    #[test]
+    fn a_dispatch_ends_where_a_shift_window_begins() {
+        let g = grid();
+        assert_eq!(chunk_end(0, 32, 60_000, &g), 32);
+        assert_eq!(chunk_end(7_990, 4_096, 60_000, &g), 8_000);
+        // From the window start on, the dispatch runs on into the window.
+        assert_eq!(chunk_end(8_000, 4_096, 60_000, &g), 12_096);
+        assert_eq!(chunk_end(30_000, 20_000, 60_000, &g), 38_000);
+        assert_eq!(chunk_end(59_990, 4_096, 60_000, &g), 60_000);
+    }
 
     #[test]
     fn only_software_adapters_cap_the_steps_of_a_dispatch() {

@@ -1,16 +1,18 @@
 //! The GPU backend: `shaders/drivetrain.wgsl` on a wgpu adapter, the CPU
 //! lockstep integrator's twin. [`adapter`] picks the device, [`layout`] holds
 //! the buffers shared with the shader, [`specialise`] writes the kernel for
-//! a batch, [`kernel`] drives the dispatches.
+//! a batch, [`kernel`] drives the dispatches, [`cache`] keeps the driver's
+//! compiled pipelines on disk.
 
 pub mod adapter;
+pub mod cache;
 pub mod kernel;
 pub mod layout;
 pub mod specialise;
 
-use crate::backend::Backend;
+use crate::backend::{Backend, Outcomes};
 use crate::integrate::Precision;
-use crate::metrics::{Outcome, Record};
+use crate::metrics::Record;
 use crate::model::Model;
 
 pub use adapter::{ADAPTER_ENV, AdapterError, Request};
@@ -80,12 +82,11 @@ impl Backend for GpuLockstep {
         if self.is_software() { 4096 } else { 1 << 18 }
     }
 
-    fn run_recording(
-        &self,
-        models: &[Model],
-        record: &Record,
-        progress: &dyn Fn(f64),
-    ) -> Vec<Outcome> {
+    fn compile_s(&self) -> f64 {
+        self.kernel.compile_time().as_secs_f64()
+    }
+
+    fn run_recording(&self, models: &[Model], record: &Record, progress: &dyn Fn(f64)) -> Outcomes {
         self.kernel.run(models, record, self.part_runs, progress)
     }
 }

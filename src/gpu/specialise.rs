@@ -35,10 +35,6 @@ impl Variant {
     }
 }
 
-/// The kink lists: read from the per-run buffer where they are used (once
-/// per kink), never copied into the invocation.
-const KINK_LISTS: [&str; 2] = ["kink_step", "kink_frac"];
-
 /// The kernel source for `variant`: the precision prelude, then the template
 /// with its generated parts.
 pub fn source(precision: Precision, variant: &Variant) -> String {
@@ -85,27 +81,17 @@ fn wgsl_struct(name: &str, members: &[Member]) -> String {
     s + "}\n"
 }
 
-/// `PerRun` (the varying members, as the per-run buffer holds them), the
-/// invocation's copy `pr` of those it reads every step, and `load_per_run`.
+/// `PerRun`: the varying members, as the per-run buffer holds them. The
+/// kernel reads them there where it uses them (`per_run[run].x`), never
+/// copied into the invocation: a read-only buffer lets the driver reload a
+/// constant from cache where registers run short, where a private copy
+/// would have to stay in a register or spill.
 fn per_run(varying: &Varying) -> String {
-    let all = varying.members();
-    let copied: Vec<Member> = all
-        .iter()
-        .filter(|m| !KINK_LISTS.contains(&m.name))
-        .copied()
-        .collect();
-    let mut s = wgsl_struct("PerRun", &all);
-    s += &wgsl_struct("Copied", &copied);
-    s += "var<private> pr: Copied;\n\n";
-    s += "// This invocation's copy of its run's varying constants.\nfn load_per_run(r: u32) {\n";
-    for m in &copied {
-        let _ = writeln!(s, "    pr.{0} = per_run[r].{0};", m.name);
-    }
-    s + "}\n"
+    wgsl_struct("PerRun", &varying.members())
 }
 
 /// Rewrites every `c.member` of the template to where the member lives in
-/// this variant: `batch.member`, `pr.member`, or `per_run[run].member`.
+/// this variant: `batch.member`, or `per_run[run].member` where it varies.
 fn rewrite_constants(template: &str, variant: &Variant) -> String {
     let members = consts_members();
     let ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
@@ -128,12 +114,10 @@ fn rewrite_constants(template: &str, variant: &Variant) -> String {
             members.iter().any(|m| m.name == name),
             "drivetrain.wgsl reads c.{name}, which RunConsts does not have"
         );
-        let place = if !variant.varying.varies(name) {
-            "batch"
-        } else if KINK_LISTS.contains(&name) {
+        let place = if variant.varying.varies(name) {
             "per_run[run]"
         } else {
-            "pr"
+            "batch"
         };
         let _ = write!(out, "{place}.{name}");
         rest = &after[name_len..];
@@ -246,7 +230,7 @@ mod tests {
         let text = "let a = c.mu_d * c.kink_step[0]; abc.x; (c.dt)";
         assert_eq!(
             rewrite_constants(text, &v),
-            "let a = pr.mu_d * per_run[run].kink_step[0]; abc.x; (pr.dt)"
+            "let a = per_run[run].mu_d * per_run[run].kink_step[0]; abc.x; (per_run[run].dt)"
         );
         v.varying = Varying::of(&[vec![0.0; 122], vec![0.0; 122]]);
         assert_eq!(

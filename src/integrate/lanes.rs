@@ -140,8 +140,8 @@ macro_rules! element_impl {
             #[inline(always)]
             fn exp(self) -> Self {
                 let x = Element::min(Element::max(self, $lo), 0.0);
-                let n = (x * std::f64::consts::LOG2_E as $t + 0.5).floor();
-                let r = (x - n * $ln2_hi) - n * $ln2_lo;
+                let n = x.mul_add(std::f64::consts::LOG2_E as $t, 0.5).floor();
+                let r = (-n).mul_add($ln2_lo, (-n).mul_add($ln2_hi, x));
                 const COEFFS: [$t; $terms] = {
                     let mut c = [0.0; $terms];
                     let mut factorial: $t = 1.0;
@@ -157,7 +157,7 @@ macro_rules! element_impl {
                 };
                 let mut p: $t = 0.0;
                 for &c in COEFFS.iter().rev() {
-                    p = p * r + c;
+                    p = p.mul_add(r, c);
                 }
                 // 2^mant + (n + bias) holds the biased exponent n + bias in its low
                 // mantissa bits; shifted into the exponent field it is 2^n.

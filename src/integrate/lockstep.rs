@@ -742,7 +742,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     #[inline(always)]
     fn ramp(&self, kf: P<E, W>, phi: P<E, W>, i: usize, inv_d: P<E, W>) -> P<E, W> {
         let c = &self.c;
-        let since = ((kf - c.start_step[i]) + phi) * c.dt - c.start_frac[i];
+        let since = ((kf - c.start_step[i]) + phi).mul_add(c.dt, -c.start_frac[i]);
         (since * inv_d).clamp(P::from_f64(0.0), P::from_f64(1.0))
     }
 
@@ -757,7 +757,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let rise = P::select(c.kappa.gt(zero), curved, s);
         let pressure = c.pressure_max * (rise - self.ramp(kf, phi, 7, c.inv_dur[3])).max(zero);
         // N = max(0, A_p·p − F_ret)·r_e·n.
-        let normal = (c.piston_area * pressure - c.return_force).max(zero) * c.radius_faces;
+        let normal = c.piston_area.mul_add(pressure, -c.return_force).max(zero) * c.radius_faces;
         Controls {
             fuel1: self.blend(kf, phi, c.fuel_low, c.fuel_step, 0, 0, 5),
             fuel2: self.blend(kf, phi, c.fuel_low, c.fuel_step, 0, 1, 6),
@@ -782,9 +782,10 @@ impl<E: Element, const W: usize> Group<E, W> {
         down: usize,
     ) -> P<E, W> {
         let c = &self.c;
-        low + step
-            * (self.ramp(kf, phi, up, c.inv_dur[up_duration])
-                - self.ramp(kf, phi, down, c.inv_dur[3]))
+        step.mul_add(
+            self.ramp(kf, phi, up, c.inv_dur[up_duration]) - self.ramp(kf, phi, down, c.inv_dur[3]),
+            low,
+        )
     }
 
     #[inline(always)]
@@ -803,12 +804,15 @@ impl<E: Element, const W: usize> Group<E, W> {
             .k_in
             .mul_add(y[ix::PHI_IN], c.c_in * (y[ix::OMEGA_E] - y[ix::OMEGA_S]));
         let mast_in = y[ix::OMEGA_C] * c.inv_ip;
-        let t_m1 = c
-            .k_m
-            .mul_add(y[ix::PHI1], c.c_m * (mast_in - y[ix::OMEGA_M1]));
-        let t_m2 = c
-            .k_m
-            .mul_add(y[ix::PHI2], c.c_m * (mast_in - y[ix::OMEGA_M2]));
+        // ω_C/i_p − ω_Mk fused (the kernel's fma), not mast_in − ω_Mk.
+        let t_m1 = c.k_m.mul_add(
+            y[ix::PHI1],
+            c.c_m * y[ix::OMEGA_C].mul_add(c.inv_ip, -y[ix::OMEGA_M1]),
+        );
+        let t_m2 = c.k_m.mul_add(
+            y[ix::PHI2],
+            c.c_m * y[ix::OMEGA_C].mul_add(c.inv_ip, -y[ix::OMEGA_M2]),
+        );
         let t_out = (t_m1 + t_m2) * c.inv_ip;
         let omega_r1 = c.a1[0].mul_add(y[ix::OMEGA_S], c.a1[1] * y[ix::OMEGA_C]);
         let omega_r2 = c.a2[0].mul_add(y[ix::OMEGA_S], c.a2[1] * y[ix::OMEGA_C]);
@@ -851,8 +855,10 @@ impl<E: Element, const W: usize> Group<E, W> {
         let disc = b.mul_add(b, c.aero_4a * minus_c).max(P::from_f64(0.0));
         let inflow = (disc.sqrt() - b) * c.aero_inv_2a;
         let thrust = (-c.k_r2_half * inflow).mul_add(om, minus_c);
-        let torque = (c.k_r3_third * theta * inflow).mul_add(om, -(c.k_r2_half * inflow * inflow))
-            + c.kd_r4_quarter * om * om;
+        let torque = (c.kd_r4_quarter * om).mul_add(
+            om,
+            (c.k_r3_third * theta * inflow).mul_add(om, -(c.k_r2_half * inflow * inflow)),
+        );
         (thrust, torque)
     }
 
@@ -870,7 +876,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let zero = P::from_f64(0.0);
         // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
-        let shape = (c.p2.mul_add(w, c.p1) - c.p3 * w * w).max(zero);
+        let shape = (-(c.p3 * w)).mul_add(w, c.p2.mul_add(w, c.p1)).max(zero);
         let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
         let pl = self.planetary(y, r.owc);
         let engine_torque = y[ix::TE1] + y[ix::TE2];
@@ -1011,7 +1017,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             (*u0, *u0)
         } else {
             (
-                self.controls_at(kf, phi + P::from_f64(0.5) * span),
+                self.controls_at(kf, P::from_f64(0.5).mul_add(span, phi)),
                 self.controls_at(kf, stop),
             )
         };
@@ -1024,7 +1030,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         seq!(i in 0..11 {
             inner[i] = two.mul_add(f2[i] + f3[i], f1[i]);
         });
-        let inner_energy = slip(signals) + two * (slip(&s2) + slip(&s3));
+        let inner_energy = two.mul_add(slip(&s2) + slip(&s3), slip(signals));
         let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
         // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation where
         // the precision needs it (Element::COMPENSATED; the carry stays 0 in f64).
@@ -1062,7 +1068,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let c = &self.c;
         let pl = self.planetary(y, r.owc);
         let stuck = r.mode.eq(P::from_f64(0.0));
-        let hold = c.mu_s * normal - self.lambda(&pl.q0).abs();
+        let hold = c.mu_s.mul_add(normal, -self.lambda(&pl.q0).abs());
         let loaded = r.owc.eq(P::from_f64(OWC_LOADED));
         let separating = r.owc.eq(P::from_f64(OWC_SEPARATING));
         let owc = P::select(
@@ -1281,7 +1287,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                     fired[i] = located & theta[i].eq(earliest);
                 }
                 if located.any() {
-                    let at_event = phi + earliest * (stop - phi);
+                    let at_event = earliest.mul_add(stop - phi, phi);
                     let redo = dispatch::pass_rk4(self, kf, phi, at_event, dt, &y, &r, &u);
                     end = select_sub(located, &redo, &sub);
                     at = P::select(located, at_event, stop);
@@ -1349,17 +1355,17 @@ impl<E: Element, const W: usize> Group<E, W> {
         // left of ω_R2 while stuck (its constraint), so the slip starts from
         // ω_R2 = 0 and its guard from the sign m gives it.
         let project = reached | unlock;
-        let omega_r2 = c.a2[0] * yn[ix::OMEGA_S] + c.a2[1] * yn[ix::OMEGA_C];
+        let omega_r2 = c.a2[0].mul_add(yn[ix::OMEGA_S], c.a2[1] * yn[ix::OMEGA_C]);
         let jump = omega_r2 * c.inv_a2_minv_a2;
         let mut ye = yn;
         ye[ix::OMEGA_S] = P::select(
             project,
-            yn[ix::OMEGA_S] - c.minv_a2[0] * jump,
+            (-c.minv_a2[0]).mul_add(jump, yn[ix::OMEGA_S]),
             yn[ix::OMEGA_S],
         );
         ye[ix::OMEGA_C] = P::select(
             project,
-            yn[ix::OMEGA_C] - c.minv_a2[1] * jump,
+            (-c.minv_a2[1]).mul_add(jump, yn[ix::OMEGA_C]),
             yn[ix::OMEGA_C],
         );
         let lambda = self.lambda(&self.planetary(&ye, owc).q0);
@@ -1599,11 +1605,12 @@ fn dense<E: Element, const W: usize>(
     let two = P::from_f64(2.0);
     let tm1 = theta - one;
     let bump = theta * tm1;
+    let lin = (-two).mul_add(theta, one);
     let mut out = *y0;
     seq!(i in 0..11 {
         let diff = y1[i] - y0[i];
-        out[i] = y0[i] + theta * diff
-            + bump * ((one - two * theta) * diff + tm1 * h * f0[i] + theta * h * f1[i]);
+        let shape = (theta * h).mul_add(f1[i], (tm1 * h).mul_add(f0[i], lin * diff));
+        out[i] = bump.mul_add(shape, theta.mul_add(diff, y0[i]));
     });
     out
 }
@@ -1648,7 +1655,7 @@ impl<E: Element, const W: usize> Guard<E, W> for OnPass<'_, E, W> {
         let yt = dense(self.y0, self.f0, self.y1, self.f1, self.h, theta);
         let ut = self
             .group
-            .controls_at(self.kf, self.phi + theta * self.span);
+            .controls_at(self.kf, theta.mul_add(self.span, self.phi));
         self.group.guards(self.r, &yt, ut.normal)[self.guard]
     }
 }

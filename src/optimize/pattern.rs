@@ -11,11 +11,12 @@
 //! interior-point path.
 
 use super::Linear;
+use crate::backend::DeviceError;
 use crate::sweep::Coding;
 
 /// Costs of a batch of points (actual units); `None` where the run failed or
-/// broke a response constraint.
-pub type Batch<'a> = &'a dyn Fn(&[Vec<f64>]) -> Vec<Option<f64>>;
+/// broke a response constraint; an error where the device failed.
+pub type Batch<'a> = &'a dyn Fn(&[Vec<f64>]) -> Result<Vec<Option<f64>>, DeviceError>;
 
 /// Settings of the search.
 #[derive(Clone, Copy, Debug)]
@@ -86,18 +87,19 @@ impl Search<'_> {
     }
 
     /// Evaluates coded points as one batch: (u, cost) of the finite ones.
-    fn batch(&mut self, us: Vec<Vec<f64>>) -> Vec<(Vec<f64>, f64)> {
+    fn batch(&mut self, us: Vec<Vec<f64>>) -> Result<Vec<(Vec<f64>, f64)>, DeviceError> {
         let us: Vec<Vec<f64>> = us.into_iter().filter(|u| self.admissible(u)).collect();
         if us.is_empty() {
-            return Vec::new();
+            return Ok(Vec::new());
         }
         let xs: Vec<Vec<f64>> = us.iter().map(|u| self.to_x(u)).collect();
         self.runs += xs.len();
-        let costs = (self.eval)(&xs);
-        us.into_iter()
+        let costs = (self.eval)(&xs)?;
+        Ok(us
+            .into_iter()
             .zip(costs)
             .filter_map(|(u, c)| c.filter(|c| c.is_finite()).map(|c| (u, c)))
-            .collect()
+            .collect())
     }
 }
 
@@ -148,7 +150,7 @@ pub fn search(
     eval: Batch,
     starts: &[Vec<f64>],
     s: Settings,
-) -> Option<Found> {
+) -> Result<Option<Found>, DeviceError> {
     let d = bounds.len();
     let (mid, half): (Vec<f64>, Vec<f64>) = bounds.iter().map(|c| (c.mid(), c.half())).unzip();
     let mut search = Search {
@@ -179,7 +181,9 @@ pub fn search(
         Some(_) => coarse.extend(crate::sweep::design::grid(&vec![s.levels; d])),
         None => coarse.extend(crate::sweep::design::sobol(d, s.max_coarse, 0)),
     }
-    let (mut u, mut cost) = best(search.batch(coarse))?;
+    let Some((mut u, mut cost)) = best(search.batch(coarse)?) else {
+        return Ok(None);
+    };
     let dirs = directions(d);
     let (mut step, mut polls) = (s.step, 0);
     while step >= s.tol && search.runs < s.max_runs {
@@ -194,19 +198,19 @@ pub fn search(
             .filter(|p| *p != u)
             .collect();
         polls += 1;
-        match best(search.batch(poll)) {
+        match best(search.batch(poll)?) {
             Some((p, c)) if c < cost - 1e-12 * (1.0 + cost.abs()) => (u, cost) = (p, c),
             _ => step *= 0.5,
         }
     }
-    Some(Found {
+    Ok(Some(Found {
         x: search.to_x(&u),
         cost,
         runs: search.runs,
         polls,
         converged: step < s.tol,
         step,
-    })
+    }))
 }
 
 #[cfg(test)]
@@ -216,13 +220,16 @@ mod tests {
     #[test]
     fn finds_a_kinked_minimum_and_respects_a_linear_constraint() {
         // |x − 0.3| + 2|y + 0.2|: no gradient at the optimum.
-        let f = |xs: &[Vec<f64>]| -> Vec<Option<f64>> {
-            xs.iter()
+        let f = |xs: &[Vec<f64>]| -> Result<Vec<Option<f64>>, DeviceError> {
+            Ok(xs
+                .iter()
                 .map(|x| Some((x[0] - 0.3).abs() + 2.0 * (x[1] + 0.2).abs()))
-                .collect()
+                .collect())
         };
         let b = [Coding::new(-1.0, 1.0), Coding::new(-1.0, 1.0)];
-        let found = search(&b, &[], &f, &[], Settings::default()).unwrap();
+        let found = search(&b, &[], &f, &[], Settings::default())
+            .unwrap()
+            .unwrap();
         assert!(found.converged);
         assert!((found.x[0] - 0.3).abs() < 2e-3 && (found.x[1] + 0.2).abs() < 2e-3);
         // x ≤ 0: the optimum moves onto the constraint.
@@ -230,18 +237,22 @@ mod tests {
             a: vec![1.0, 0.0],
             b: 0.0,
         }];
-        let found = search(&b, &l, &f, &[], Settings::default()).unwrap();
+        let found = search(&b, &l, &f, &[], Settings::default())
+            .unwrap()
+            .unwrap();
         assert!(found.x[0] <= 1e-12 && found.x[0] > -2e-3, "{:?}", found.x);
     }
 
     #[test]
     fn failed_runs_are_a_barrier_and_all_failed_is_none() {
-        let f = |xs: &[Vec<f64>]| -> Vec<Option<f64>> {
-            xs.iter().map(|x| (x[0] >= 0.5).then_some(x[0])).collect()
+        let f = |xs: &[Vec<f64>]| -> Result<Vec<Option<f64>>, DeviceError> {
+            Ok(xs.iter().map(|x| (x[0] >= 0.5).then_some(x[0])).collect())
         };
-        let found = search(&[Coding::new(-1.0, 1.0)], &[], &f, &[], Settings::default()).unwrap();
+        let found = search(&[Coding::new(-1.0, 1.0)], &[], &f, &[], Settings::default())
+            .unwrap()
+            .unwrap();
         assert!((found.x[0] - 0.5).abs() < 2e-3);
-        let none = |xs: &[Vec<f64>]| vec![None; xs.len()];
+        let none = |xs: &[Vec<f64>]| Ok(vec![None; xs.len()]);
         assert!(
             search(
                 &[Coding::new(-1.0, 1.0)],
@@ -250,6 +261,7 @@ mod tests {
                 &[],
                 Settings::default()
             )
+            .unwrap()
             .is_none()
         );
     }

@@ -4,7 +4,7 @@
 
 use super::FEASIBILITY;
 use super::pattern::{self, Found, Settings};
-use crate::backend::Backend;
+use crate::backend::{Backend, DeviceError};
 use crate::metrics::{Outcome, Record, Status};
 use crate::model::Model;
 use crate::robust::column;
@@ -36,12 +36,13 @@ impl<'a> Simulator<'a> {
     /// is invalid (MODEL.md §1), which no run can represent. A robust
     /// point's outcome holds its [`crate::robust::column`] values (ok_fraction,
     /// statistics), computed as from its samples file.
-    pub fn outcomes(&self, points: &[Vec<f64>]) -> Vec<Option<Outcome>> {
+    pub fn outcomes(&self, points: &[Vec<f64>]) -> Result<Vec<Option<Outcome>>, DeviceError> {
         let Some(robust) = self.draws else {
             return self.runs(points);
         };
         let all: Vec<usize> = (0..robust.samples).collect();
-        self.samples(points)
+        Ok(self
+            .samples(points)?
             .into_iter()
             .map(|draws| {
                 Some(summary::of_draws(
@@ -51,14 +52,14 @@ impl<'a> Simulator<'a> {
                     robust,
                 ))
             })
-            .collect()
+            .collect())
     }
 
     /// Every draw's outcome at each point (values as the samples file holds
     /// them), the simulator's draws moving the point and setting the
     /// uncertain keys; `None` where a draw's parameter set at the point is
     /// invalid. Only for a robust simulator (`draws` set).
-    pub fn samples(&self, points: &[Vec<f64>]) -> Vec<Option<Vec<Outcome>>> {
+    pub fn samples(&self, points: &[Vec<f64>]) -> Result<Vec<Option<Vec<Outcome>>>, DeviceError> {
         let robust = self.draws.expect("a robust simulator");
         let m = robust.samples;
         let model = |x: &[f64], d: usize| {
@@ -75,8 +76,8 @@ impl<'a> Simulator<'a> {
             .flatten()
             .flat_map(|ms| ms.iter().cloned().map(Some))
             .collect();
-        let mut out = self.batch(&models).into_iter().flatten();
-        per_point
+        let mut out = self.batch(&models)?.into_iter().flatten();
+        Ok(per_point
             .iter()
             .map(|ms| {
                 ms.as_ref()?;
@@ -88,11 +89,11 @@ impl<'a> Simulator<'a> {
                 });
                 Some(runs.collect())
             })
-            .collect()
+            .collect())
     }
 
     /// One run per point.
-    fn runs(&self, points: &[Vec<f64>]) -> Vec<Option<Outcome>> {
+    fn runs(&self, points: &[Vec<f64>]) -> Result<Vec<Option<Outcome>>, DeviceError> {
         let models: Vec<Option<Model>> = points
             .iter()
             .map(|x| self.plan.params_at(x).ok().and_then(|p| Model::new(p).ok()))
@@ -101,17 +102,17 @@ impl<'a> Simulator<'a> {
     }
 
     /// The valid models as one batch, recording the sweep's responses.
-    fn batch(&self, models: &[Option<Model>]) -> Vec<Option<Outcome>> {
+    fn batch(&self, models: &[Option<Model>]) -> Result<Vec<Option<Outcome>>, DeviceError> {
         let valid: Vec<Model> = models.iter().flatten().cloned().collect();
         let record = Record::of(&self.plan.responses);
         let mut out = self
             .backend
-            .run_recording(&valid, &record, &|_| {})
+            .run_recording(&valid, &record, &|_| {})?
             .into_iter();
-        models
+        Ok(models
             .iter()
             .map(|m| m.as_ref().and_then(|_| out.next()))
-            .collect()
+            .collect())
     }
 
     /// Minimises `objective` on the simulator by [`pattern::search`] from a
@@ -121,14 +122,15 @@ impl<'a> Simulator<'a> {
         objective: &Objective,
         starts: &[Vec<f64>],
         settings: Settings,
-    ) -> Option<Found> {
+    ) -> Result<Option<Found>, DeviceError> {
         let linear = super::Linear::of(objective);
-        let eval = |xs: &[Vec<f64>]| -> Vec<Option<f64>> {
-            self.outcomes(xs)
+        let eval = |xs: &[Vec<f64>]| -> Result<Vec<Option<f64>>, DeviceError> {
+            Ok(self
+                .outcomes(xs)?
                 .iter()
                 .zip(xs)
                 .map(|(o, x)| o.as_ref().and_then(|o| cost(objective, x, o)))
-                .collect()
+                .collect())
         };
         pattern::search(&self.plan.bounds(), &linear, &eval, starts, settings)
     }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::backend::Backend;
+use crate::backend::{Backend, DeviceError};
 use crate::integrate::{self, Method};
 use crate::map::lattice::{Lattice, LatticeError};
 use crate::map::{self, MapError};
@@ -95,7 +95,7 @@ pub fn optimize(
     sim: &Simulator,
     on: On,
     settings: pattern::Settings,
-) -> Result<Strategy, ObjectiveError> {
+) -> Result<Strategy, PipelineError> {
     let bounds = plan.bounds();
     let no_surface = |missing| ObjectiveError {
         objective: objective.name.clone(),
@@ -113,7 +113,7 @@ pub fn optimize(
                 starts.push(o.x);
             }
             starts.extend(plan.baseline.clone());
-            match sim.optimize(objective, &starts, settings) {
+            match sim.optimize(objective, &starts, settings)? {
                 Some(f) => (Search::Simulator(f.clone()), f.x),
                 None => (
                     Search::Infeasible(None),
@@ -122,7 +122,7 @@ pub fn optimize(
             }
         }
     };
-    let outcome = sim.outcomes(std::slice::from_ref(&x)).pop().flatten();
+    let outcome = sim.outcomes(std::slice::from_ref(&x))?.pop().flatten();
     Ok(assess(
         &objective.name,
         Some(on),
@@ -135,10 +135,16 @@ pub fn optimize(
 }
 
 /// The `[baseline]` strategy, predicted and simulated.
-pub fn baseline(plan: &SweepPlan, surfaces: &Surfaces, sim: &Simulator) -> Option<Strategy> {
-    let x = plan.baseline.clone()?;
-    let outcome = sim.outcomes(std::slice::from_ref(&x)).pop().flatten();
-    Some(assess(
+pub fn baseline(
+    plan: &SweepPlan,
+    surfaces: &Surfaces,
+    sim: &Simulator,
+) -> Result<Option<Strategy>, DeviceError> {
+    let Some(x) = plan.baseline.clone() else {
+        return Ok(None);
+    };
+    let outcome = sim.outcomes(std::slice::from_ref(&x))?.pop().flatten();
+    Ok(Some(assess(
         "baseline",
         None,
         Search::Baseline,
@@ -146,7 +152,7 @@ pub fn baseline(plan: &SweepPlan, surfaces: &Surfaces, sim: &Simulator) -> Optio
         None,
         surfaces,
         outcome,
-    ))
+    )))
 }
 
 /// The ε-constraint front of two responses on the surfaces (with the
@@ -158,7 +164,7 @@ pub fn pareto(
     surfaces: &Surfaces,
     sim: &Simulator,
     points: usize,
-) -> Result<Vec<(pareto::Point, Option<Strategy>)>, ObjectiveError> {
+) -> Result<Vec<(pareto::Point, Option<Strategy>)>, PipelineError> {
     let front =
         pareto::front(r, constraints, &plan.bounds(), surfaces, points).map_err(|missing| {
             ObjectiveError {
@@ -173,7 +179,7 @@ pub fn pareto(
             Solution::Infeasible { .. } => None,
         })
         .collect();
-    let mut outcomes = sim.outcomes(&xs).into_iter();
+    let mut outcomes = sim.outcomes(&xs)?.into_iter();
     Ok(front
         .into_iter()
         .map(|p| {
@@ -219,6 +225,8 @@ pub enum PipelineError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error(transparent)]
+    Device(#[from] DeviceError),
 }
 
 /// What `run` wrote.
@@ -338,7 +346,7 @@ pub fn run(
     write("anova.md", report::fit::anova_md(plan, &fits))?;
     let surfaces = Surfaces::of(&fits);
     let sim = Simulator::new(plan, backend);
-    let mut strategies: Vec<Strategy> = baseline(plan, &surfaces, &sim).into_iter().collect();
+    let mut strategies: Vec<Strategy> = baseline(plan, &surfaces, &sim)?.into_iter().collect();
     for o in &plan.objectives {
         strategies.push(optimize(
             plan,

@@ -113,7 +113,7 @@ pub fn study(
         .iter()
         .flat_map(|(_, n, r)| [n.clone(), r.clone()])
         .collect();
-    let mut samples = sim.samples(&xs).into_iter();
+    let mut samples = sim.samples(&xs)?.into_iter();
     let m = fresh.samples;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
     let resamples: Vec<Vec<usize>> = (0..RESAMPLES)

@@ -70,6 +70,7 @@ pub fn bench_table(t: &[Timing]) -> String {
         "runs/s".into(),
         "best".into(),
         "steps/s".into(),
+        "compile s".into(),
         "device".into(),
     ]];
     for x in t {
@@ -81,6 +82,7 @@ pub fn bench_table(t: &[Timing]) -> String {
             format!("{:.0}", x.runs_per_s),
             format!("{:.0}", x.best_runs_per_s),
             format!("{:.3e}", x.steps_per_s),
+            format!("{:.3}", x.compile_s),
             x.adapter.clone(),
         ]);
     }

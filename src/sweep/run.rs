@@ -15,7 +15,7 @@ use thiserror::Error;
 
 use super::shard::{Shard, shard_runs};
 use super::{SweepPlan, points};
-use crate::backend::Backend;
+use crate::backend::{Backend, DeviceError};
 use crate::metrics::Record;
 use crate::model::{Params, SCALAR_KEYS};
 use crate::results::{AtomicFile, TableError, csv as results, sidecar};
@@ -45,6 +45,9 @@ pub enum RunError {
     /// A robust sweep's samples file that cannot be read back.
     #[error(transparent)]
     Samples(#[from] TableError),
+    /// The device failed; the rows written so far stay for a resume.
+    #[error(transparent)]
+    Device(#[from] DeviceError),
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
@@ -172,7 +175,7 @@ fn rows(
         let base = bar.position();
         let outcomes = backend.run_recording(&models, &record, &|f| {
             bar.set_position(base + (f * ids.len() as f64) as u64)
-        });
+        })?;
         let mut text = String::new();
         for (&r, o) in ids.iter().zip(&outcomes) {
             let (ids, values) = plan.row_values(r);

@@ -7,20 +7,18 @@ use std::process::{Command, Output};
 
 use crate::common::{require_gpu, shiftsweep, skip_gpu, stderr};
 
-fn shiftsweep_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+/// The binary on a machine without a GPU adapter: every Vulkan driver hidden
+/// from the loader, and no adapter named (the caller's environment may name
+/// one, as `scripts/gpu-check` does).
+fn shiftsweep_without_vulkan(args: &[&str]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_shiftsweep"));
     c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
+    for k in ["VK_ICD_FILENAMES", "VK_DRIVER_FILES"] {
+        c.env(k, "/nonexistent/icd.json");
     }
+    c.env_remove(shiftsweep::gpu::ADAPTER_ENV);
     c.output().expect("the binary runs")
 }
-
-/// Hides every Vulkan driver from the loader: a machine without a GPU adapter.
-const NO_VULKAN: [(&str, &str); 2] = [
-    ("VK_ICD_FILENAMES", "/nonexistent/icd.json"),
-    ("VK_DRIVER_FILES", "/nonexistent/icd.json"),
-];
 
 /// Whether the GPU backend opens here. "No adapter" (exit 1 with wgpu's
 /// own words) skips, or fails under SHIFTSWEEP_REQUIRE_GPU; any other
@@ -45,16 +43,13 @@ fn no_adapter_auto_falls_back_and_gpu_fails() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r.csv");
     let out = out.to_str().unwrap();
-    let o = shiftsweep_env(
-        &[
-            "sweep",
-            "sweeps/paper-upshift-bbd.toml",
-            "--out",
-            out,
-            "--quiet",
-        ],
-        &NO_VULKAN,
-    );
+    let o = shiftsweep_without_vulkan(&[
+        "sweep",
+        "sweeps/paper-upshift-bbd.toml",
+        "--out",
+        out,
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("backend auto: cpu, since no GPU adapter"),
@@ -66,17 +61,14 @@ fn no_adapter_auto_falls_back_and_gpu_fails() {
             .unwrap();
     assert_eq!(meta["backend"], "cpu");
 
-    let o = shiftsweep_env(
-        &[
-            "sweep",
-            "sweeps/paper-upshift-bbd.toml",
-            "--out",
-            out,
-            "--backend",
-            "gpu",
-        ],
-        &NO_VULKAN,
-    );
+    let o = shiftsweep_without_vulkan(&[
+        "sweep",
+        "sweeps/paper-upshift-bbd.toml",
+        "--out",
+        out,
+        "--backend",
+        "gpu",
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("--backend gpu: no GPU adapter"),

@@ -214,7 +214,7 @@ fn no_response_jumps_on_the_kernel() {
         return;
     };
     let gpu = GpuLockstep::with_parts(kernel, usize::MAX);
-    let run = |m: &[Model]| gpu.run(m, &|_| {});
+    let run = |m: &[Model]| gpu.run(m, &|_| {}).unwrap();
     let switching = |name: &str| {
         ["friction_torque", "input_torque", "ring2_speed"]
             .iter()

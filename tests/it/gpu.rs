@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use shiftsweep::backend::Backend;
+use shiftsweep::backend::{Backend, DeviceError};
 use shiftsweep::gpu::layout::{Member, StateLayout, Varying};
 use shiftsweep::gpu::{AdapterError, GpuLockstep, Kernel, Request, Variant, source};
 use shiftsweep::integrate::consts::RunConsts;
@@ -110,6 +110,88 @@ fn wgsl_layouts_match() {
     }
 }
 
+/// Every float a·b ± c (or c ± a·b, ±(a·b) ± c) inside one function of the
+/// kernel: what a Vulkan driver may contract at will (naga emits no
+/// NoContraction), as "function: expression".
+fn unfused_multiply_adds(precision: Precision, variant: &Variant) -> Vec<String> {
+    use naga::{BinaryOperator as B, Expression as E, UnaryOperator as U};
+    let src = source(precision, variant);
+    let module = naga::front::wgsl::parse_str(&src).unwrap();
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .unwrap();
+    let functions = module.functions.iter().map(|(h, f)| (f, &info[h])).chain(
+        module
+            .entry_points
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (&e.function, info.get_entry_point(i))),
+    );
+    let mut found = Vec::new();
+    for (f, fi) in functions {
+        let is_float = |h: naga::Handle<naga::Expression>| {
+            matches!(
+                fi[h].ty.inner_with(&module.types).scalar_kind(),
+                Some(naga::ScalarKind::Float)
+            )
+        };
+        let is_product = |h: naga::Handle<naga::Expression>| {
+            let h = match f.expressions[h] {
+                E::Unary {
+                    op: U::Negate,
+                    expr,
+                } => expr,
+                _ => h,
+            };
+            matches!(
+                f.expressions[h],
+                E::Binary {
+                    op: B::Multiply,
+                    ..
+                }
+            )
+        };
+        for (h, e) in f.expressions.iter() {
+            if let E::Binary {
+                op: B::Add | B::Subtract,
+                left,
+                right,
+            } = *e
+                && is_float(h)
+                && (is_product(left) || is_product(right))
+            {
+                found.push(format!("{}: {:?}", f.name.as_deref().unwrap_or("?"), h));
+            }
+        }
+    }
+    found
+}
+
+/// The kernel writes every multiply-add inside a function as `fma()`, in
+/// both precisions and every variant the paper sweeps and the general batch
+/// get, so a driver's contraction heuristics choose none of them (the CPU
+/// twin fuses the same ones with `mul_add`).
+#[test]
+fn every_multiply_add_is_fused() {
+    let variants = [
+        Variant::general(),
+        variant_of("paper-upshift-bbd.toml"),
+        variant_of("paper-downshift-bbd.toml"),
+    ];
+    for precision in [Precision::F32, Precision::F64] {
+        for variant in &variants {
+            let left = unfused_multiply_adds(precision, variant);
+            assert!(
+                left.is_empty(),
+                "{precision:?}: a·b ± c left to the driver: {left:?}"
+            );
+        }
+    }
+}
+
 /// 32-bit values an invocation holds across the step loop: its private
 /// variables and the entry point's locals, by type size.
 fn private_state(module: &naga::Module) -> usize {
@@ -134,16 +216,43 @@ fn private_state(module: &naga::Module) -> usize {
     (globals + locals) / 4
 }
 
+/// The largest function's locals, in 32-bit values, and its name: live while
+/// it runs, on top of the private state.
+fn largest_locals(module: &naga::Module) -> (String, usize) {
+    let size = |ty: naga::Handle<naga::Type>| module.types[ty].inner.size(module.to_ctx()) as usize;
+    module
+        .functions
+        .iter()
+        .map(|(_, f)| {
+            let n: usize = f.local_variables.iter().map(|(_, v)| size(v.ty)).sum();
+            (f.name.clone().unwrap_or_default(), n / 4)
+        })
+        .max_by_key(|(_, n)| *n)
+        .unwrap_or_default()
+}
+
 /// The paper sweeps' f32 kernels hold at most 128 32-bit values per
-/// invocation across the step loop (an H100 thread has 255 registers, and the
-/// step's own temporaries need the rest); the general kernel, everything
-/// recorded and every constant per run, holds what the issue counted.
+/// invocation across the step loop: an H100 thread has 255 registers, and
+/// the step's own temporaries (four RK4 stages' derivatives and signals, the
+/// dense output and the guards of a located switch) need the other half.
+/// The general kernel, everything recorded and every constant per run,
+/// holds more. The f64 counts are printed beside them (each value two
+/// registers).
 #[test]
 fn private_state_fits_the_budget() {
-    for file in ["paper-upshift-bbd.toml", "paper-downshift-bbd.toml"] {
-        let n = private_state(&parse(Precision::F32, &variant_of(file)));
-        eprintln!("{file}: {n} private 32-bit values");
-        assert!(n <= 128, "{file}: {n} private 32-bit values, over 128");
+    for precision in [Precision::F32, Precision::F64] {
+        for file in ["paper-upshift-bbd.toml", "paper-downshift-bbd.toml"] {
+            let module = parse(precision, &variant_of(file));
+            let n = private_state(&module);
+            let (name, locals) = largest_locals(&module);
+            eprintln!(
+                "{file}, {precision:?}: {n} private 32-bit values; the largest function's \
+                 locals ({name}): {locals}"
+            );
+            if precision == Precision::F32 {
+                assert!(n <= 128, "{file}: {n} private 32-bit values, over 128");
+            }
+        }
     }
     let general = private_state(&parse(Precision::F32, &Variant::general()));
     eprintln!("general kernel: {general} private 32-bit values");
@@ -257,7 +366,7 @@ pub fn kernel(precision: Precision) -> Option<Kernel> {
         Err(AdapterError::NoF64 { adapter }) => {
             // A missing feature, not a missing adapter: skipped even where
             // the GPU is required.
-            eprintln!("skipped: adapter {adapter} lacks SHADER_F64");
+            eprintln!("skipped: adapter {adapter} lacks SHADER_F64 or SHADER_INT64");
             None
         }
         Err(e) => panic!("{e}"),
@@ -295,8 +404,9 @@ fn random_points(file: &str, n: usize, seed: u64) -> Vec<Model> {
 }
 
 /// A batch that records a sweep's responses gives, for each of them, the
-/// bits of the batch that records everything, on the kernel and on the CPU
-/// twin (f32), and None for the rest.
+/// bits of the batch that records everything, on the CPU twin and on the
+/// kernel on a software adapter (f32; within the f32 budget on a hardware
+/// one), and None for the rest.
 #[test]
 fn recording_less_changes_no_recorded_bit() {
     let plan = load("upshift-grid.toml");
@@ -324,16 +434,24 @@ fn recording_less_changes_no_recorded_bit() {
         precision: Precision::F32,
     };
     check(
-        &cpu.run_recording(&models, &record, &|_| {}),
-        &cpu.run(&models, &|_| {}),
+        &cpu.run_recording(&models, &record, &|_| {}).unwrap(),
+        &cpu.run(&models, &|_| {}).unwrap(),
         "CPU twin",
     );
     let Some(g) = gpu(Precision::F32) else { return };
-    check(
-        &g.run_recording(&models, &record, &|_| {}),
-        &g.run(&models, &|_| {}),
-        "kernel",
+    let (some, all) = (
+        g.run_recording(&models, &record, &|_| {}).unwrap(),
+        g.run(&models, &|_| {}).unwrap(),
     );
+    if g.is_software() {
+        check(&some, &all, "kernel");
+    } else {
+        // Two variants are two compiled kernels, and a hardware driver may
+        // contract a product handed across a function differently in each
+        // (shaders/drivetrain.wgsl): the f32 budget there, not bits.
+        let kept: Vec<Outcome> = all.into_iter().map(|o| o.keeping(&record)).collect();
+        check_all(&models, &some, &kept, "kernel on a hardware adapter");
+    }
 }
 
 /// Every run within the f32 budget of `high`.
@@ -385,7 +503,7 @@ fn kernel_matches_twin_and_budget() {
         random_points("downshift-grid.toml", 128, 12),
     ));
     for (what, models) in &sets {
-        let k = g.run(models, &|_| {});
+        let k = g.run(models, &|_| {}).unwrap();
         let twin = lockstep::run(models, Precision::F32).unwrap();
         let exact = lockstep::run(models, Precision::F64).unwrap();
         let same = k.iter().zip(&twin).filter(|(a, b)| a == b).count();
@@ -398,23 +516,31 @@ fn kernel_matches_twin_and_budget() {
     }
 }
 
-/// `no_lock` and `non_finite` come back from the kernel as from the CPU.
+/// `no_lock` and `non_finite` (a step of 0.1 s, unstable: the state
+/// overflows in both precisions) come back from the kernel as from the CPU,
+/// in f32 and in f64, whose non-finite test reads the exponent bits.
 #[test]
 fn kernel_statuses() {
-    let Some(g) = gpu(Precision::F32) else { return };
     let model = |o: &str| {
         let mut p = Params::default();
         p.apply_override(o).unwrap();
         Model::new(p).unwrap()
     };
     let models = [model("clutch.pressure_max=2e5"), model("sim.dt=0.1")];
+    for precision in [Precision::F32, Precision::F64] {
+        let Some(g) = gpu(precision) else { continue };
+        check_statuses(g, &models, precision);
+    }
+}
+
+fn check_statuses(g: &GpuLockstep, models: &[Model], precision: Precision) {
     for (m, status) in models.iter().zip([Status::NoLock, Status::NonFinite]) {
-        let k = g.run(std::slice::from_ref(m), &|_| {}).remove(0);
-        let cpu = lockstep::run(std::slice::from_ref(m), Precision::F32)
+        let k = g.run(std::slice::from_ref(m), &|_| {}).unwrap().remove(0);
+        let cpu = lockstep::run(std::slice::from_ref(m), precision)
             .unwrap()
             .remove(0);
-        assert_eq!(k.status, status);
-        assert_eq!(cpu.status, status);
+        assert_eq!(k.status, status, "kernel, {precision:?}");
+        assert_eq!(cpu.status, status, "CPU twin, {precision:?}");
         assert_eq!(
             k.responses.iter().map(Option::is_some).collect::<Vec<_>>(),
             cpu.responses
@@ -422,6 +548,26 @@ fn kernel_statuses() {
                 .map(Option::is_some)
                 .collect::<Vec<_>>()
         );
+    }
+}
+
+/// A device lost (destroyed here, as a driver reset does) fails the batch
+/// with an error naming the adapter, instead of a panic or garbage.
+#[test]
+fn a_lost_device_is_an_error_naming_the_adapter() {
+    let Some(k) = kernel(Precision::F32) else {
+        return;
+    };
+    let name = k.info().name.clone();
+    k.destroy();
+    let g = GpuLockstep::with_parts(k, usize::MAX);
+    let models = random_points("upshift-grid.toml", 3, 1);
+    match g.run(&models, &|_| {}) {
+        Err(DeviceError::Lost { adapter, reason }) => {
+            assert_eq!(adapter, name);
+            eprintln!("lost: {reason}");
+        }
+        other => panic!("expected a lost device, got {other:?}"),
     }
 }
 
@@ -434,8 +580,8 @@ fn split_batch_equals_one_batch() {
     };
     let models = random_points("upshift-grid.toml", 30, 5);
     let small = GpuLockstep::with_parts(k, 7);
-    let split = small.run(&models, &|_| {});
-    let whole = gpu(Precision::F32).unwrap().run(&models, &|_| {});
+    let split = small.run(&models, &|_| {}).unwrap();
+    let whole = gpu(Precision::F32).unwrap().run(&models, &|_| {}).unwrap();
     assert_eq!(split, whole);
 }
 
@@ -472,7 +618,7 @@ pub fn f64_twin_tolerance(m: &Model, response: Response, value: f64) -> f64 {
 fn f64_kernel_matches_twin() {
     let Some(g) = gpu(Precision::F64) else { return };
     let models = random_points("upshift-grid.toml", 32, 9);
-    let k = g.run(&models, &|_| {});
+    let k = g.run(&models, &|_| {}).unwrap();
     let twin = lockstep::run(&models, Precision::F64).unwrap();
     let cat = shiftsweep::metrics::catalogue();
     for ((m, a), b) in models.iter().zip(&k).zip(&twin) {

@@ -224,8 +224,10 @@ fn surrogate_and_simulator_optima_agree_where_the_surface_is_exact() {
     else {
         panic!("feasible")
     };
-    let eval = |xs: &[Vec<f64>]| xs.iter().map(|x| Some(q(x))).collect();
-    let sim = pattern::search(&bounds, &[], &eval, &[], Settings::default()).unwrap();
+    let eval = |xs: &[Vec<f64>]| Ok(xs.iter().map(|x| Some(q(x))).collect());
+    let sim = pattern::search(&bounds, &[], &eval, &[], Settings::default())
+        .unwrap()
+        .unwrap();
     // c has no cross term: its minimum 13 lies past the bound, so c = 12;
     // then ∂q/∂a = ∂q/∂b = 0 at (16.2, 12.9), inside the box.
     let want = [16.2, 12.9, 12.0];

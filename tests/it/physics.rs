@@ -179,7 +179,7 @@ fn lockstep_converges_to_reference() {
     for dt in [4e-3, 1e-3] {
         let models = workprecision::at_dt(&params, dt).unwrap();
         let want = workprecision::reference_outcomes(&models, &|_| {});
-        let got = cpu.run(&models, &|_| {});
+        let got = cpu.run(&models, &|_| {}).unwrap();
         let (mut relative, mut event) = (0.0f64, 0.0f64);
         for (k, m) in models.iter().enumerate() {
             assert_eq!(got[k].status, want[k].status, "run {k} at dt {dt}");
