@@ -132,21 +132,6 @@ fn toml_float(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// Every value of a TOML table under its dotted key.
-fn flatten(prefix: &str, table: &toml::Table, out: &mut Vec<(String, toml::Value)>) {
-    for (k, v) in table {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match v {
-            toml::Value::Table(t) => flatten(&key, t, out),
-            _ => out.push((key, v.clone())),
-        }
-    }
-}
-
 /// The `[model]` overrides plus the estimates, as a model file.
 pub fn calibrated_toml(problem: &Problem, cal: &Calibration) -> String {
     let mut out = format!(
@@ -157,7 +142,7 @@ pub fn calibrated_toml(problem: &Problem, cal: &Calibration) -> String {
     );
     let estimated = |k: &str| problem.parameters.iter().any(|q| q.key == k);
     let mut fixed = Vec::new();
-    flatten("", &problem.model, &mut fixed);
+    crate::model::flatten("", &problem.model, &mut fixed);
     fixed.retain(|(k, _)| !estimated(k));
     if !fixed.is_empty() {
         out.push_str("\n# Fixed by the calibration file.\n");

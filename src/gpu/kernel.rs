@@ -356,15 +356,17 @@ impl Kernel {
     /// is lost; a write is an error the device keeps, [`Kernel::check`]).
     fn buffer_with(&self, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
         let align = wgpu::COPY_BUFFER_ALIGNMENT as usize;
-        let mut padded = contents.to_vec();
-        padded.resize(contents.len().div_ceil(align).max(1) * align, 0);
+        let size = contents.len().div_ceil(align).max(1) * align;
         let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
-            size: padded.len() as u64,
+            size: size as u64,
             usage: usage | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        self.queue.write_buffer(&buffer, 0, &padded);
+        // Images are whole 4- or 8-byte elements; an empty one leaves the
+        // buffer as created, zeroed.
+        assert_eq!(contents.len() % align, 0, "{label}: not whole words");
+        self.queue.write_buffer(&buffer, 0, contents);
         buffer
     }
 

@@ -371,8 +371,9 @@ impl Params {
     }
 }
 
-/// Flattens nested TOML tables into dotted keys.
-fn flatten<'a>(prefix: &str, table: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
+/// Flattens nested TOML tables into dotted keys (`[clutch] radius` is
+/// `clutch.radius`), in the table's order.
+pub fn flatten<'a>(prefix: &str, table: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
     for (k, v) in table {
         let key = if prefix.is_empty() {
             k.clone()

@@ -9,6 +9,7 @@ use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
@@ -867,48 +868,55 @@ pub fn chart(
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(80);
+        let axes = ChartAxes {
+            x_label,
+            y_label,
+            y_tick: if log_y {
+                &|v| format!("{v:.1e}")
+            } else {
+                &tick
+            },
+        };
         if log_y {
             let mut chart = builder
                 .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
                 .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .x_label_formatter(&tick)
-                .y_label_formatter(&|v| format!("{v:.1e}"))
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 14))
-                .draw()
-                .map_err(err)?;
-            draw_curves(&mut chart, curves, &ok)
+            draw_curves(&mut chart, &axes, curves, &ok)
         } else {
             let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .x_label_formatter(&tick)
-                .y_label_formatter(&tick)
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 14))
-                .draw()
-                .map_err(err)?;
-            draw_curves(&mut chart, curves, &ok)
+            draw_curves(&mut chart, &axes, curves, &ok)
         }
     })
 }
 
-/// The curves of a [`chart`] and their legend, on either kind of y axis.
+/// The axis descriptions of a [`chart`] and its y ticks' format.
+struct ChartAxes<'a> {
+    x_label: &'a str,
+    y_label: &'a str,
+    y_tick: &'a dyn Fn(&f64) -> String,
+}
+
+/// The mesh, curves and legend of a [`chart`], on either kind of y axis.
 fn draw_curves<'a, X, Y>(
     chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>,
+    axes: &ChartAxes,
     curves: &[Curve],
     ok: &dyn Fn(&(f64, f64)) -> bool,
 ) -> Result<(), String>
 where
-    X: Ranged<ValueType = f64>,
-    Y: Ranged<ValueType = f64>,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
+    chart
+        .configure_mesh()
+        .x_desc(axes.x_label)
+        .y_desc(axes.y_label)
+        .x_label_formatter(&tick)
+        .y_label_formatter(axes.y_tick)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .draw()
+        .map_err(err)?;
     let mut k = 0;
     for c in curves {
         let pts: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| ok(p)).collect();

@@ -113,10 +113,9 @@ fn wgsl_layouts_match() {
 /// Every float a·b ± c (or c ± a·b, ±(a·b) ± c) inside one function of the
 /// kernel: what a Vulkan driver may contract at will (naga emits no
 /// NoContraction), as "function: expression".
-fn unfused_multiply_adds(precision: Precision, variant: &Variant) -> Vec<String> {
+fn unfused_multiply_adds(src: &str) -> Vec<String> {
     use naga::{BinaryOperator as B, Expression as E, UnaryOperator as U};
-    let src = source(precision, variant);
-    let module = naga::front::wgsl::parse_str(&src).unwrap();
+    let module = naga::front::wgsl::parse_str(src).unwrap();
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::all(),
@@ -173,9 +172,15 @@ fn unfused_multiply_adds(precision: Precision, variant: &Variant) -> Vec<String>
 /// The kernel writes every multiply-add inside a function as `fma()`, in
 /// both precisions and every variant the paper sweeps and the general batch
 /// get, so a driver's contraction heuristics choose none of them (the CPU
-/// twin fuses the same ones with `mul_add`).
+/// twin fuses the same ones with `mul_add`). The scan itself finds the
+/// forms it looks for, and no integer ones.
 #[test]
 fn every_multiply_add_is_fused() {
+    let probe = "fn f(a: f32, b: f32, c: f32, i: u32) -> f32 {\n\
+                 let p = a * b;\n\
+                 let u = i * 4u + 1u;\n\
+                 return (p + c) + (c - -(a * c)) + fma(a, b, c) + f32(u);\n}";
+    assert_eq!(unfused_multiply_adds(probe).len(), 2, "{probe}");
     let variants = [
         Variant::general(),
         variant_of("paper-upshift-bbd.toml"),
@@ -183,7 +188,7 @@ fn every_multiply_add_is_fused() {
     ];
     for precision in [Precision::F32, Precision::F64] {
         for variant in &variants {
-            let left = unfused_multiply_adds(precision, variant);
+            let left = unfused_multiply_adds(&source(precision, variant));
             assert!(
                 left.is_empty(),
                 "{precision:?}: a·b ± c left to the driver: {left:?}"
