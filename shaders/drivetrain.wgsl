@@ -16,7 +16,10 @@
 // (real_f32.wgsl or real_f64.wgsl) the host puts in front.
 //
 // A template: the host (src/gpu/specialise.rs) fills each `//@generated`
-// line for one batch, so that an invocation holds only what its batch needs.
+// line for one batch, so that an invocation holds only what its batch needs,
+// and writes each loop marked `//@unroll` out straight-line, one block per
+// iteration with the index a literal, so that no private array is indexed at
+// run time (a driver keeps such an array in local memory, not registers).
 // A constant is read as c, a dot and its name: the host rewrites that to the
 // name in `batch` (one copy for the batch) or, for a member that varies
 // across the batch, in `per_run[run]` (read where used, never copied into the
@@ -130,6 +133,13 @@ struct Consts {
 // schedule kink.
 //@generated RunState
 
+// The members of `RunState` an invocation reads or writes in most steps,
+// held in `s` (loaded at the dispatch's start, stored at its end); every
+// other member (the events, the flags, the values sampled once per window)
+// is written where it lives, `states[run]`, at most once per switch or window
+// (src/gpu/specialise.rs `COLD`).
+//@generated Hot
+
 const NOT_SAMPLED: real = 2.0;
 // The one-way clutch's regimes: the CPU twin's OWC_FREE, OWC_LOADED, OWC_SEPARATING.
 const OWC_FREE: real = 0.0;
@@ -155,7 +165,7 @@ struct Span {
 
 //@generated PerRun
 
-var<private> s: RunState;
+var<private> s: Hot;
 // This invocation's run, and its next schedule kink (step index, fraction).
 var<private> run: u32;
 var<private> next_kink: real;
@@ -351,14 +361,14 @@ fn window(w: u32) -> vec2<u32> {
 fn sample(k: u32, sg: array<real, 11>) {
     let omega_e = sg[SIG_ENGINE_SPEED];
     if omega_e > c.overspeed || omega_e < 0.0 {
-        s.overspeed = 1.0;
+        states[run].overspeed = 1.0;
     }
     sample_windows(k, sg);
     if k == UP_K1 {
-        s.mode_at_up_end = s.mode;
+        states[run].mode_at_up_end = s.mode;
     }
     if k == DOWN_K1 {
-        s.delta_at_down_end = s.y[DELTA];
+        states[run].delta_at_down_end = s.y[DELTA];
     }
 }
 
@@ -368,6 +378,7 @@ fn sample(k: u32, sg: array<real, 11>) {
 
 fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
     var out: array<real, 11>;
+    //@unroll
     for (var i = 0u; i < N; i++) {
         out[i] = fma(h, f[i], y[i]);
     }
@@ -416,16 +427,17 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
     // difference does).
     let one = real(bitcast<f32>(span.one));
     var out: Sub;
+    //@unroll
     for (var i = 0u; i < N; i++) {
         let sum = fma(2.0, e2.d[i] + e3.d[i], e1.d[i]) + e4.d[i];
-        if !COMPENSATED {
+        if COMPENSATED {
+            let inc = fma(sixth, sum, carry_in[i]);
+            out.y[i] = y[i] + inc;
+            out.carry[i] = inc - fma(y[i], -one, out.y[i]);
+        } else {
             out.y[i] = fma(sixth, sum, y[i]);
             out.carry[i] = 0.0;
-            continue;
         }
-        let inc = fma(sixth, sum, carry_in[i]);
-        out.y[i] = y[i] + inc;
-        out.carry[i] = inc - fma(y[i], -one, out.y[i]);
     }
     out.u1 = u1;
     out.energy = sixth * (fma(2.0, slip(e2.sg, slipping) + slip(e3.sg, slipping), slip(e1.sg, slipping)) + slip(e4.sg, slipping));
@@ -465,6 +477,7 @@ fn crossed(r: Regime, g1: array<real, 3>) -> array<bool, 3> {
 
 // The slip energy of a (sub)step of step k.
 fn add_energy(k: u32, energy: real) {
+    //@unroll
     for (var w = 0u; w < 2u; w++) {
         let kw = window(w);
         if k >= kw.x && k < kw.y {
@@ -475,11 +488,12 @@ fn add_energy(k: u32, energy: real) {
 
 fn check_finite(y: array<real, 11>) {
     var finite = true;
+    //@unroll
     for (var i = 0u; i < N; i++) {
         finite = finite && is_finite(y[i]);
     }
     if !finite {
-        s.non_finite = 1.0;
+        states[run].non_finite = 1.0;
     }
 }
 
@@ -489,6 +503,7 @@ fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: arra
     let bump = theta * tm1;
     let lin = fma(-2.0, theta, 1.0);
     var out: array<real, 11>;
+    //@unroll
     for (var i = 0u; i < N; i++) {
         let diff = y1[i] - y0[i];
         let shape = fma(theta * h, f1[i], fma(tm1 * h, f0[i], lin * diff));
@@ -502,7 +517,9 @@ fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 
     let h = (stop - phi) * H;
     let yt = dense(y0, f0, sub.y, f1, h, theta);
     let ut = controls_at(kf, fma(theta, stop - phi, phi));
-    return guards(r, yt, ut.normal)[i];
+    // By selects, not g[i]: no private array is indexed at run time.
+    let g = guards(r, yt, ut.normal);
+    return select(select(g[2], g[1], i == 1u), g[0], i == 0u);
 }
 
 // The root θ ∈ [0, 1] of guard i over a pass by Illinois iterations and a
@@ -547,13 +564,14 @@ fn in_window(k: u32, kw: vec2<u32>, phi: real) -> bool {
 
 // Event metrics: the first located time (k + φ)·dt in each window.
 fn record(k: u32, happened: array<bool, 4>, at: real) {
+    //@unroll
     for (var w = 0u; w < 2u; w++) {
         let kw = window(w);
+        //@unroll
         for (var ev = 0u; ev < 4u; ev++) {
-            let cur = s.events[w * 4u + ev];
-            if happened[ev] && in_window(k, kw, at) && cur == UNSET {
-                s.events[w * 4u + ev] = real(k);
-                s.event_frac[w * 4u + ev] = at;
+            if happened[ev] && in_window(k, kw, at) && states[run].events[w * 4u + ev] == UNSET {
+                states[run].events[w * 4u + ev] = real(k);
+                states[run].event_frac[w * 4u + ev] = at;
             }
         }
     }
@@ -674,6 +692,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
             let f0 = rhs(u, y, r).d;
             let f1 = rhs(sub.u1, sub.y, r).d;
             var theta = array<real, 3>(2.0, 2.0, 2.0);
+            //@unroll
             for (var i = 0u; i < GUARDS; i++) {
                 if cr[i] {
                     // A guard that did not start inside switches at the pass start.
@@ -685,6 +704,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
                 }
             }
             let earliest = min(min(theta[0], theta[1]), theta[2]);
+            //@unroll
             for (var i = 0u; i < GUARDS; i++) {
                 fired[i] = theta[i] == earliest;
             }
@@ -747,7 +767,7 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     run = r;
-    s = states[r];
+    load_hot();
     next_kink = c.kink_step[u32(s.kink)];
     next_kink_frac = c.kink_frac[u32(s.kink)];
     var u = controls(span.k0);
@@ -759,5 +779,5 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
         let e = rhs(controls(STEPS), s.y, Regime(s.mode, s.owc));
         sample(STEPS, e.sg);
     }
-    states[r] = s;
+    store_hot();
 }

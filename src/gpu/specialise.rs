@@ -5,6 +5,12 @@
 //! constants that differ between runs. Every constant that a batch shares is
 //! read from one copy (`batch`). The arithmetic is the template's in every
 //! variant, so a recorded response has the same bits in all of them.
+//!
+//! Two rewrites keep the invocation's private state small and in registers:
+//! only the members of `RunState` that most steps touch are held privately
+//! (`Hot`; the [`COLD`] ones are written in the state buffer where they are
+//! set), and the loops the template marks `//@unroll` are written out, so
+//! that every private array is indexed by a literal.
 
 use std::fmt::Write;
 
@@ -43,11 +49,13 @@ pub fn source(precision: Precision, variant: &Variant) -> String {
         Precision::F64 => include_str!("../../shaders/real_f64.wgsl"),
     };
     let template = rewrite_constants(include_str!("../../shaders/drivetrain.wgsl"), variant);
+    let template = unroll(&template.lines().collect::<Vec<_>>(), &template);
     let state = variant.state();
     let mut out = format!("{prelude}\n");
     for line in template.lines() {
         match line.trim().strip_prefix("//@generated ") {
             Some("RunState") => out += &wgsl_struct("RunState", state.members()),
+            Some("Hot") => out += &hot(state.members()),
             Some("PerRun") => out += &per_run(&variant.varying),
             Some("sample_windows") => out += &sample_windows(&state),
             Some("switch_windows") => out += &switch_windows(&state),
@@ -79,6 +87,120 @@ fn wgsl_struct(name: &str, members: &[Member]) -> String {
         s += "    unused: real,\n";
     }
     s + "}\n"
+}
+
+/// The members of `RunState` set at most once per window or per switch (the
+/// event times, the flags, the values sampled at a window's ends): the kernel
+/// writes them in the state buffer where they are set, so that they take no
+/// register through the steps between.
+pub const COLD: [&str; 8] = [
+    "first",
+    "last",
+    "events",
+    "event_frac",
+    "mode_at_up_end",
+    "delta_at_down_end",
+    "non_finite",
+    "overspeed",
+];
+
+/// `Hot`, the members of `RunState` but the [`COLD`] ones, and `load_hot` and
+/// `store_hot`, which copy them between `s` and `states[run]`.
+fn hot(members: &[Member]) -> String {
+    let hot: Vec<Member> = members
+        .iter()
+        .filter(|m| !COLD.contains(&m.name))
+        .copied()
+        .collect();
+    let mut s = wgsl_struct("Hot", &hot);
+    s += "\nfn load_hot() {\n";
+    for m in &hot {
+        let _ = writeln!(s, "    s.{0} = states[run].{0};", m.name);
+    }
+    s += "}\n\nfn store_hot() {\n";
+    for m in &hot {
+        let _ = writeln!(s, "    states[run].{0} = s.{0};", m.name);
+    }
+    s + "}\n"
+}
+
+/// The template `text` (as `lines`) with every loop marked `//@unroll`
+/// (`for (var i = 0u; i < B; i++) {` on the next line, B a literal or a
+/// `const` of the template, its body closed at the loop's indent) written out
+/// as B blocks, each its body with `i` the literal index; marked loops nested
+/// in the body are written out too.
+fn unroll(lines: &[&str], text: &str) -> String {
+    let mut out = String::new();
+    let mut l = 0;
+    while l < lines.len() {
+        if lines[l].trim() != "//@unroll" {
+            out += lines[l];
+            out.push('\n');
+            l += 1;
+            continue;
+        }
+        let head = lines[l + 1];
+        let indent = &head[..head.len() - head.trim_start().len()];
+        let (var, bound) = loop_head(head.trim())
+            .unwrap_or_else(|| panic!("drivetrain.wgsl: //@unroll before `{head}`"));
+        let close = format!("{indent}}}");
+        let end = (l + 2..lines.len())
+            .find(|&e| lines[e] == close)
+            .unwrap_or_else(|| panic!("drivetrain.wgsl: `{head}` is not closed"));
+        let body = unroll(&lines[l + 2..end], text);
+        for i in 0..trip_count(bound, text) {
+            let _ = writeln!(out, "{indent}{{");
+            for line in body.lines() {
+                out += &replace_ident(line, var, &format!("{i}u"));
+                out.push('\n');
+            }
+            out += &close;
+            out.push('\n');
+        }
+        l = end + 1;
+    }
+    out
+}
+
+/// The index and the bound of `for (var i = 0u; i < B; i++) {`.
+fn loop_head(head: &str) -> Option<(&str, &str)> {
+    let rest = head.strip_prefix("for (var ")?;
+    let (var, rest) = rest.split_once(" = 0u; ")?;
+    let bound = rest
+        .strip_prefix(&format!("{var} < "))?
+        .strip_suffix(&format!("; {var}++) {{"))?;
+    Some((var, bound))
+}
+
+/// A loop bound: a literal `4u`, or the value of `const B: u32 = 4u;` in `text`.
+fn trip_count(bound: &str, text: &str) -> u32 {
+    let literal = |s: &str| s.strip_suffix('u').and_then(|n| n.parse().ok());
+    literal(bound)
+        .or_else(|| {
+            let decl = format!("const {bound}: u32 = ");
+            let at = text.find(&decl)? + decl.len();
+            literal(text[at..].split(';').next()?)
+        })
+        .unwrap_or_else(|| panic!("drivetrain.wgsl: loop bound {bound} is not a u32 constant"))
+}
+
+/// `line` with every whole identifier `name` replaced by `with`.
+fn replace_ident(line: &str, name: &str, with: &str) -> String {
+    let ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    let mut out = String::with_capacity(line.len());
+    let mut rest = line;
+    while let Some(i) = rest.find(name) {
+        let before = rest[..i].chars().next_back();
+        let after = rest[i + name.len()..].chars().next();
+        out += &rest[..i];
+        if before.is_some_and(ident) || after.is_some_and(ident) {
+            out += name;
+        } else {
+            out += with;
+        }
+        rest = &rest[i + name.len()..];
+    }
+    out + rest
 }
 
 /// `PerRun`: the varying members, as the per-run buffer holds them. The
@@ -146,7 +268,7 @@ fn sample_windows(state: &StateLayout) -> String {
             WINDOWS[w]
         );
         for &(j, i) in &bands {
-            let _ = writeln!(s, "            s.first[{j}] = sg[{i}];");
+            let _ = writeln!(s, "            states[run].first[{j}] = sg[{i}];");
         }
         s += "        } else {\n";
         for &(j, i) in &rates {
@@ -162,8 +284,16 @@ fn sample_windows(state: &StateLayout) -> String {
                 "        s.max[{j}] = max(s.max[{j}], sg[{i}]);\n        s.min[{j}] = min(s.min[{j}], sg[{i}]);"
             );
         }
-        for &(j, i) in &bands {
-            let _ = writeln!(s, "        s.last[{j}] = sg[{i}]; // {}", SIGNAL_NAMES[i]);
+        if !bands.is_empty() {
+            let _ = writeln!(s, "        if k == {bound}_K1 {{");
+            for &(j, i) in &bands {
+                let _ = writeln!(
+                    s,
+                    "            states[run].last[{j}] = sg[{i}]; // {}",
+                    SIGNAL_NAMES[i]
+                );
+            }
+            s += "        }\n";
         }
         s += "    }\n";
     }
@@ -237,6 +367,49 @@ mod tests {
             rewrite_constants(text, &v),
             "let a = batch.mu_d * batch.kink_step[0]; abc.x; (batch.dt)"
         );
+    }
+
+    #[test]
+    fn marked_loops_are_written_out_with_literal_indices() {
+        let text = "const M: u32 = 2u;\n\
+                    fn f() {\n\
+                    \x20   //@unroll\n\
+                    \x20   for (var w = 0u; w < M; w++) {\n\
+                    \x20       //@unroll\n\
+                    \x20       for (var i = 0u; i < 2u; i++) {\n\
+                    \x20           a[w * 2u + i] = wi[i];\n\
+                    \x20       }\n\
+                    \x20   }\n\
+                    }";
+        let out = unroll(&text.lines().collect::<Vec<_>>(), text);
+        let writes: Vec<&str> = out
+            .lines()
+            .filter(|l| l.contains("a["))
+            .map(str::trim)
+            .collect();
+        assert_eq!(
+            writes,
+            [
+                "a[0u * 2u + 0u] = wi[0u];",
+                "a[0u * 2u + 1u] = wi[1u];",
+                "a[1u * 2u + 0u] = wi[0u];",
+                "a[1u * 2u + 1u] = wi[1u];"
+            ]
+        );
+        assert!(!out.contains("for ("), "{out}");
+        assert_eq!(out.matches('{').count(), out.matches('}').count());
+    }
+
+    #[test]
+    fn hot_state_leaves_out_the_cold_members() {
+        let state = Variant::general().state();
+        let text = hot(state.members());
+        assert!(text.contains("    y: array<real, 11>,"));
+        assert!(text.contains("    s.clutch_energy = states[run].clutch_energy;"));
+        assert!(text.contains("    states[run].carry = s.carry;"));
+        for name in COLD {
+            assert!(!text.contains(&format!(" {name}")), "{name} in {text}");
+        }
     }
 
     #[test]

@@ -236,32 +236,129 @@ fn largest_locals(module: &naga::Module) -> (String, usize) {
         .unwrap_or_default()
 }
 
-/// The paper sweeps' f32 kernels hold at most 128 32-bit values per
-/// invocation across the step loop: an H100 thread has 255 registers, and
-/// the step's own temporaries (four RK4 stages' derivatives and signals, the
-/// dense output and the guards of a located switch) need the other half.
+/// Registers an NVIDIA thread may use (PTX's limit on every recent GPU, the
+/// H100's included); AMD's and Intel's limits per lane are of the same order.
+const REGISTERS: usize = 255;
+
+/// The 32-bit values an invocation may hold across the step loop, in its
+/// precision: the registers less what the flat step (> 99 % of steps) holds
+/// on top of the state at its widest point, the fourth RK4 stage: the result
+/// it builds (`Sub`: end state, carry, end controls, energy), the third
+/// stage's evaluation (`Eval`: derivatives and signals), the stage's argument
+/// (N reals) and its controls. All but the argument are counted from the
+/// module's own types, so the budget follows them; the located switch's rarer
+/// path may hold more and spill there.
+fn state_budget(module: &naga::Module) -> usize {
+    let size = |name: &str| {
+        let (_, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("the kernel has no type {name}"));
+        ty.inner.size(module.to_ctx()) as usize
+    };
+    let real = size("Regime") / 2;
+    let stage = size("Sub") + size("Eval") + size("Controls") + 11 * real;
+    REGISTERS - stage / 4
+}
+
+/// The paper sweeps' kernels, f32 and f64, hold no more private state than
+/// their budget (`state_budget`: 187 32-bit values in f32, 119 in f64, each
+/// f64 two registers), the largest function's locals printed beside them.
 /// The general kernel, everything recorded and every constant per run,
-/// holds more. The f64 counts are printed beside them (each value two
-/// registers).
+/// holds more than either.
 #[test]
 fn private_state_fits_the_budget() {
+    let general = private_state(&parse(Precision::F32, &Variant::general()));
+    eprintln!("general kernel: {general} private 32-bit values");
     for precision in [Precision::F32, Precision::F64] {
         for file in ["paper-upshift-bbd.toml", "paper-downshift-bbd.toml"] {
             let module = parse(precision, &variant_of(file));
             let n = private_state(&module);
+            let budget = state_budget(&module);
             let (name, locals) = largest_locals(&module);
             eprintln!(
-                "{file}, {precision:?}: {n} private 32-bit values; the largest function's \
-                 locals ({name}): {locals}"
+                "{file}, {precision:?}: {n} private 32-bit values (budget {budget}); the \
+                 largest function's locals ({name}): {locals}"
+            );
+            assert!(
+                n <= budget,
+                "{file}, {precision:?}: {n} private 32-bit values, over {budget}"
             );
             if precision == Precision::F32 {
-                assert!(n <= 128, "{file}: {n} private 32-bit values, over 128");
+                assert!(general > n, "the general kernel keeps more than {file}");
             }
         }
     }
-    let general = private_state(&parse(Precision::F32, &Variant::general()));
-    eprintln!("general kernel: {general} private 32-bit values");
-    assert!(general > 128);
+}
+
+/// Where an expression of `f` indexes at run time (`a[i]`, i not a literal)
+/// an array that is not in a storage or uniform buffer: a private variable,
+/// a local, an argument or a value. A driver keeps such an array in local
+/// memory, not in registers.
+fn dynamic_private_indices(module: &naga::Module, f: &naga::Function) -> Vec<String> {
+    use naga::Expression as E;
+    let in_buffer = |mut h: naga::Handle<naga::Expression>| loop {
+        match f.expressions[h] {
+            E::Access { base, .. } | E::AccessIndex { base, .. } => h = base,
+            E::Load { pointer } => h = pointer,
+            E::GlobalVariable(g) => {
+                break matches!(
+                    module.global_variables[g].space,
+                    naga::AddressSpace::Storage { .. } | naga::AddressSpace::Uniform
+                );
+            }
+            _ => break false,
+        }
+    };
+    f.expressions
+        .iter()
+        .filter_map(|(h, e)| match *e {
+            E::Access { base, .. } if !in_buffer(base) => {
+                Some(format!("{}: {h:?}", f.name.as_deref().unwrap_or("?")))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Every private array of the kernel is indexed by a literal (the marked
+/// loops are written out, `guard_at` picks its guard by selects), in both
+/// precisions and the variants the paper sweeps and the general batch get;
+/// the scan finds the form it looks for on a probe.
+#[test]
+fn no_private_array_is_indexed_at_run_time() {
+    let probe = "@group(0) @binding(0) var<storage, read> b: array<f32, 4>;\n\
+                 fn f(a: array<f32, 3>, i: u32) -> f32 {\n\
+                 var v = a;\n\
+                 return v[i] + a[1] + b[i];\n}";
+    let module = naga::front::wgsl::parse_str(probe).expect("the probe parses");
+    let found: usize = module
+        .functions
+        .iter()
+        .map(|(_, f)| dynamic_private_indices(&module, f).len())
+        .sum();
+    assert_eq!(found, 1, "{probe}");
+    let variants = [
+        Variant::general(),
+        variant_of("paper-upshift-bbd.toml"),
+        variant_of("paper-downshift-bbd.toml"),
+    ];
+    for precision in [Precision::F32, Precision::F64] {
+        for variant in &variants {
+            let module = parse(precision, variant);
+            let functions = module.functions.iter().map(|(_, f)| f);
+            let entries = module.entry_points.iter().map(|e| &e.function);
+            let found: Vec<String> = functions
+                .chain(entries)
+                .flat_map(|f| dynamic_private_indices(&module, f))
+                .collect();
+            assert!(
+                found.is_empty(),
+                "{precision:?}: indexed at run time: {found:?}"
+            );
+        }
+    }
 }
 
 /// The kernel's value of a named `const` (a literal), from the naga module.
