@@ -5,7 +5,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use shiftsweep::backend::CpuLockstep;
-use shiftsweep::calibrate::{self, file::Problem};
+use shiftsweep::calibrate::{self, file::CalibrationProblem};
 use shiftsweep::integrate::Precision;
 use shiftsweep::sweep::SweepPlan;
 use shiftsweep::sweep::run::{self as sweep_run, Options};
@@ -30,7 +30,7 @@ const MU_STATIC: &str = "\"clutch.mu_static\" = 0.2";
 const RESPONSES: &str = "[\"up.engine_speed.overshoot\", \"up.input_torque.overshoot\", \
     \"up.output_torque.overshoot\", \"up.friction_torque.overshoot\", \"up.clutch_energy\", \"up.lock_time\"]";
 
-fn problem(dir: &std::path::Path) -> Problem {
+fn problem(dir: &std::path::Path) -> CalibrationProblem {
     let shipped = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper-upshift-bbd.toml"),
     )
@@ -68,7 +68,7 @@ fn problem(dir: &std::path::Path) -> Problem {
          [data]\nfile = \"tests.csv\"\n[calibrate]\nstarts = 8\n"
     );
     std::fs::write(dir.join("cal.toml"), cal).unwrap();
-    Problem::load(&dir.join("cal.toml")).unwrap()
+    CalibrationProblem::load(&dir.join("cal.toml")).unwrap()
 }
 
 fn bench(c: &mut Criterion) {

@@ -5,23 +5,17 @@
 
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
-
 use crate::backend::{Backend, DeviceError};
 use crate::metrics::Record;
 use crate::model::Model;
-use crate::sweep::SweepPlan;
+use crate::sweep::{SweepPlan, design};
 
 /// `n` points drawn uniformly over the plan's factor ranges from `seed`.
 pub fn points(plan: &SweepPlan, n: usize, seed: u64) -> Vec<Model> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| {
-            let x: Vec<f64> = plan
-                .factors
-                .iter()
-                .map(|f| rng.random_range(f.low..=f.high))
-                .collect();
+    let ranges: Vec<(f64, f64)> = plan.factors.iter().map(|f| (f.low, f.high)).collect();
+    design::uniform(&ranges, n, seed)
+        .into_iter()
+        .map(|x| {
             let p = plan
                 .params_at(&x)
                 .expect("a point inside the factor ranges is valid");

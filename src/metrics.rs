@@ -78,6 +78,18 @@ impl EventMetric {
     pub fn time_index(self) -> Option<usize> {
         EventMetric::TIMES.iter().position(|&e| e == self)
     }
+
+    /// One value per event time, placed in the order of [`Self::TIMES`]
+    /// (a window's `events`), so that no caller builds that order by position.
+    pub fn in_time_order<T: Copy>(lock: T, unlock: T, engage: T, release: T) -> [T; 4] {
+        EventMetric::TIMES.map(|e| match e {
+            EventMetric::Lock => lock,
+            EventMetric::Unlock => unlock,
+            EventMetric::Engage => engage,
+            EventMetric::Release => release,
+            EventMetric::ClutchEnergy => unreachable!("the clutch energy is not an event time"),
+        })
+    }
 }
 
 /// One response of the catalogue.

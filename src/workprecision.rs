@@ -12,13 +12,11 @@
 
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
-
 use crate::backend::{Backend, DeviceError, Reference};
 use crate::integrate::{budget, reference};
 use crate::metrics::{EventMetric, Metric, Outcome, Record, Response, catalogue};
 use crate::model::{Model, ParamError, Params, Value};
-use crate::sweep::SweepPlan;
+use crate::sweep::{Factor, SweepPlan, design};
 
 /// The step sizes of the diagram, s.
 pub const STEPS: [f64; 5] = [8e-3, 4e-3, 2e-3, 1e-3, 5e-4];
@@ -90,12 +88,14 @@ pub fn error(m: &Model, r: Response, x: f64, y: f64) -> f64 {
 /// `n` parameter sets with every factor of every plan drawn uniformly over its
 /// range from `seed` (the plans' bases are ignored: the model defaults).
 pub fn draw(plans: &[SweepPlan], n: usize, seed: u64) -> Result<Vec<Params>, ParamError> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|_| {
+    let factors: Vec<&Factor> = plans.iter().flat_map(|pl| &pl.factors).collect();
+    let ranges: Vec<(f64, f64)> = factors.iter().map(|f| (f.low, f.high)).collect();
+    design::uniform(&ranges, n, seed)
+        .into_iter()
+        .map(|x| {
             let mut p = Params::default();
-            for f in plans.iter().flat_map(|pl| &pl.factors) {
-                p.set(&f.key, Value::Number(rng.random_range(f.low..=f.high)))?;
+            for (f, v) in factors.iter().zip(x) {
+                p.set(&f.key, Value::Number(v))?;
             }
             Ok(p)
         })

@@ -1,5 +1,5 @@
 //! The calibration file (issue 30): serde mirror, and its validation into a
-//! [`Problem`]: the base model, the factors that differ between tests, the
+//! [`CalibrationProblem`]: the base model, the factors that differ between tests, the
 //! estimated parameters with their bounds and scales, the measured tests
 //! (one row of a CSV each) and traces, and the optimiser's settings. Every
 //! refusal names the file and the entry; paths are relative to the
@@ -215,7 +215,7 @@ pub struct Test {
     pub label: String,
     /// Factor values, in factor order.
     pub factors: Vec<f64>,
-    /// Per response of [`Problem::responses`]: the measured value (None
+    /// Per response of [`CalibrationProblem::responses`]: the measured value (None
     /// where the cell is empty) and its sd (None where not given).
     pub measured: Vec<Option<f64>>,
     pub sd: Vec<Option<f64>>,
@@ -251,7 +251,7 @@ pub struct Settings {
 
 /// A validated calibration.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Problem {
+pub struct CalibrationProblem {
     pub name: String,
     /// The calibration file, for messages.
     pub file: String,
@@ -268,7 +268,7 @@ pub struct Problem {
     pub settings: Settings,
 }
 
-impl Problem {
+impl CalibrationProblem {
     /// The parameter set of one test (factor values `factors`) at θ.
     pub fn params(
         &self,
@@ -301,7 +301,7 @@ impl Problem {
     }
 
     /// Reads and validates a calibration file.
-    pub fn load(path: &Path) -> Result<Problem, CalError> {
+    pub fn load(path: &Path) -> Result<CalibrationProblem, CalError> {
         let file = path.display().to_string();
         let fail = |entry: &str, message: String| CalError {
             file: file.clone(),
@@ -352,7 +352,7 @@ impl Builder {
         }
     }
 
-    fn build(&self, spec: CalSpec) -> Result<Problem, CalError> {
+    fn build(&self, spec: CalSpec) -> Result<CalibrationProblem, CalError> {
         let mut base = Params::default();
         base.apply_table(&spec.model)
             .and_then(|_| base.validate())
@@ -376,7 +376,7 @@ impl Builder {
                 "nothing to fit: give [data] with at least one test, or a [[trace]]",
             ));
         }
-        let problem = Problem {
+        let problem = CalibrationProblem {
             name: spec.name,
             file: self.file.clone(),
             base,

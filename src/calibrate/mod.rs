@@ -26,7 +26,7 @@ use thiserror::Error;
 use crate::backend::{Backend, DeviceError};
 use crate::integrate::Precision;
 use crate::sweep::design;
-use file::Problem;
+use file::CalibrationProblem;
 use lm::{Solution, Start};
 use profile::Profile;
 use residual::Residuals;
@@ -92,14 +92,14 @@ impl Calibration {
 /// The residual map as the optimiser sees it (scaled points), counting
 /// the work.
 struct Counted<'a> {
-    problem: &'a Problem,
+    problem: &'a CalibrationProblem,
     residuals: &'a Residuals<'a>,
     work: Work,
     clock: Instant,
 }
 
 impl<'a> Counted<'a> {
-    fn new(problem: &'a Problem, residuals: &'a Residuals<'a>) -> Counted<'a> {
+    fn new(problem: &'a CalibrationProblem, residuals: &'a Residuals<'a>) -> Counted<'a> {
         Counted {
             problem,
             residuals,
@@ -128,7 +128,7 @@ impl<'a> Counted<'a> {
 
 /// The start points in scaled coordinates: the given start, then Sobol'
 /// points of the box.
-pub fn starts(problem: &Problem) -> Vec<Start> {
+pub fn starts(problem: &CalibrationProblem) -> Vec<Start> {
     let p = problem.parameters.len();
     let first: Vec<f64> = problem
         .parameters
@@ -150,7 +150,7 @@ pub fn starts(problem: &Problem) -> Vec<Start> {
 }
 
 /// θ of a scaled point.
-pub fn theta_of(problem: &Problem, u: &[f64]) -> Vec<f64> {
+pub fn theta_of(problem: &CalibrationProblem, u: &[f64]) -> Vec<f64> {
     problem
         .parameters
         .iter()
@@ -162,7 +162,7 @@ pub fn theta_of(problem: &Problem, u: &[f64]) -> Vec<f64> {
 /// Runs the calibration: multi-start fit, uncertainty, and with `profile`
 /// the profile likelihoods. `log` hears one line per iteration.
 pub fn calibrate(
-    problem: &Problem,
+    problem: &CalibrationProblem,
     backend: &dyn Backend,
     profile: bool,
     log: &mut dyn FnMut(String),

@@ -9,7 +9,7 @@ use std::path::Path;
 use serde_json::{Value, json};
 
 use super::Calibration;
-use super::file::Problem;
+use super::file::CalibrationProblem;
 use crate::results::AtomicFile;
 use crate::results::csv::fmt_float;
 
@@ -24,7 +24,7 @@ fn cell(x: Option<f64>) -> String {
 }
 
 /// `key,estimate,se,low95,high95,profile_low95,profile_high95,start,low,high`.
-pub fn parameters_csv(problem: &Problem, cal: &Calibration) -> String {
+pub fn parameters_csv(problem: &CalibrationProblem, cal: &Calibration) -> String {
     let mut out =
         String::from("key,estimate,se,low95,high95,profile_low95,profile_high95,start,low,high\n");
     let u = &cal.uncertainty;
@@ -49,7 +49,7 @@ pub fn parameters_csv(problem: &Problem, cal: &Calibration) -> String {
 }
 
 /// The correlation matrix with a `key` column.
-pub fn correlation_csv(problem: &Problem, cal: &Calibration) -> String {
+pub fn correlation_csv(problem: &CalibrationProblem, cal: &Calibration) -> String {
     let keys: Vec<&str> = problem.parameters.iter().map(|q| q.key.as_str()).collect();
     let mut out = format!("key,{}\n", keys.join(","));
     for (k, row) in keys.iter().zip(&cal.uncertainty.correlation) {
@@ -78,7 +78,7 @@ pub fn residuals_csv(cal: &Calibration) -> String {
 }
 
 /// Each start: `start,status,iterations,cost,first.KEY…,final.KEY…`.
-pub fn starts_csv(problem: &Problem, cal: &Calibration) -> String {
+pub fn starts_csv(problem: &CalibrationProblem, cal: &Calibration) -> String {
     let keys: Vec<&str> = problem.parameters.iter().map(|q| q.key.as_str()).collect();
     let first: Vec<String> = keys.iter().map(|k| format!("first.{k}")).collect();
     let last: Vec<String> = keys.iter().map(|k| format!("final.{k}")).collect();
@@ -133,7 +133,7 @@ fn toml_float(x: f64) -> String {
 }
 
 /// The `[model]` overrides plus the estimates, as a model file.
-pub fn calibrated_toml(problem: &Problem, cal: &Calibration) -> String {
+pub fn calibrated_toml(problem: &CalibrationProblem, cal: &Calibration) -> String {
     let mut out = format!(
         "# Calibrated model of `{}` ({}): the calibration's [model] overrides\n\
          # and the estimates. `shiftsweep simulate --model` takes it, and a sweep\n\
@@ -165,7 +165,7 @@ pub fn calibrated_toml(problem: &Problem, cal: &Calibration) -> String {
 
 /// `[[uncertain]]` normal entries (mean = estimate, sd = se, truncated to
 /// the bounds), with a comment naming every strong correlation.
-pub fn uncertain_toml(problem: &Problem, cal: &Calibration) -> String {
+pub fn uncertain_toml(problem: &CalibrationProblem, cal: &Calibration) -> String {
     let u = &cal.uncertainty;
     let mut out = format!(
         "# The estimates of `{}` as uncertain parameters, to paste into a robust\n\
@@ -225,7 +225,7 @@ fn num(x: f64) -> Value {
 }
 
 /// The `--json` summary.
-pub fn json(problem: &Problem, cal: &Calibration) -> Value {
+pub fn json(problem: &CalibrationProblem, cal: &Calibration) -> Value {
     let u = &cal.uncertainty;
     let parameters: Vec<Value> = problem
         .parameters
@@ -291,7 +291,7 @@ pub fn json(problem: &Problem, cal: &Calibration) -> Value {
 }
 
 /// Writes every file but the report into `dir`.
-pub fn write(dir: &Path, problem: &Problem, cal: &Calibration) -> std::io::Result<()> {
+pub fn write(dir: &Path, problem: &CalibrationProblem, cal: &Calibration) -> std::io::Result<()> {
     let files = [
         ("parameters.csv", parameters_csv(problem, cal)),
         ("correlation.csv", correlation_csv(problem, cal)),

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::Calibration;
-use super::file::Problem;
+use super::file::CalibrationProblem;
 use super::residual::Source;
 use super::uncertainty::DELTA_CHI2_95;
 use crate::report::plot::{self, Curve, PlotError, Style};
@@ -70,7 +70,7 @@ fn percent(x: f64) -> String {
 }
 
 /// Writes report.md and its pictures into `dir`.
-pub fn write(dir: &Path, problem: &Problem, cal: &Calibration) -> Result<(), PlotError> {
+pub fn write(dir: &Path, problem: &CalibrationProblem, cal: &Calibration) -> Result<(), PlotError> {
     let mut md = String::new();
     let u = &cal.uncertainty;
     let sol = cal.solution();

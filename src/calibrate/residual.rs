@@ -8,7 +8,7 @@
 
 use rayon::prelude::*;
 
-use super::file::Problem;
+use super::file::CalibrationProblem;
 use crate::backend::{Backend, DeviceError};
 use crate::integrate::{self, Method, Precision};
 use crate::metrics::{Record, Status, grid_time};
@@ -18,7 +18,7 @@ use crate::model::rhs::{SIGNAL_NAMES, sig};
 /// What one residual measures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Source {
-    /// Test `test`'s response `response` (an index into `Problem::responses`).
+    /// Test `test`'s response `response` (an index into `CalibrationProblem::responses`).
     Response { test: usize, response: usize },
     /// Trace `trace`'s signal `signal` (an index into its signals) at sample `sample`.
     Trace {
@@ -56,7 +56,7 @@ struct Stencil {
 
 /// The residual map of a problem on a backend.
 pub struct Residuals<'a> {
-    pub problem: &'a Problem,
+    pub problem: &'a CalibrationProblem,
     backend: &'a dyn Backend,
     pub rows: Vec<Row>,
     record: Record,
@@ -76,7 +76,7 @@ fn rms(values: impl Iterator<Item = f64>) -> f64 {
 }
 
 impl<'a> Residuals<'a> {
-    pub fn new(problem: &'a Problem, backend: &'a dyn Backend) -> Residuals<'a> {
+    pub fn new(problem: &'a CalibrationProblem, backend: &'a dyn Backend) -> Residuals<'a> {
         let mut rows = Vec::new();
         for j in 0..problem.responses.len() {
             let weight = rms(problem.tests.iter().filter_map(|t| t.measured[j]));

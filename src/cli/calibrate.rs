@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use shiftsweep::calibrate::{self, file::Problem, output, report};
+use shiftsweep::calibrate::{self, file::CalibrationProblem, output, report};
 
 use super::Failure;
 use super::args::{DeviceArgs, PrecisionArg, out_dir, print_json};
@@ -34,7 +34,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<(), Failure> {
-    let problem = Problem::load(&args.spec)?;
+    let problem = CalibrationProblem::load(&args.spec)?;
     let backend = args.device.open(args.precision)?;
     out_dir("--out-dir", &args.out_dir)?;
     let quiet = args.quiet;

@@ -1,6 +1,6 @@
 //! `keys`: every model and schedule key with its default, rule and meaning.
 
-use shiftsweep::model::{Bound, Params, SCALAR_KEYS, WINDOW_KEYS};
+use shiftsweep::model::{Bound, Params, SCALAR_KEYS, WINDOW_KEYS, key_unit};
 use shiftsweep::report;
 
 pub fn run() {
@@ -13,7 +13,11 @@ pub fn run() {
             Bound::Finite => "finite",
         };
         let v = p.get(key).expect("listed key");
-        println!("{key:<w$}  {:>12}  {rule:<6}  {doc}", report::fmt_float(v));
+        let unit = key_unit(key).map(|u| format!(", {u}")).unwrap_or_default();
+        println!(
+            "{key:<w$}  {:>12}  {rule:<6}  {doc}{unit}",
+            report::fmt_float(v)
+        );
     }
     for (key, v) in WINDOW_KEYS.iter().zip([p.window_up, p.window_down]) {
         println!(

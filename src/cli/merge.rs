@@ -4,8 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use shiftsweep::results::sidecar;
-use shiftsweep::sweep::{SweepPlan, merge, points};
+use shiftsweep::sweep::{Meta, SweepPlan, merge, points};
 
 use super::args::out_file;
 use super::{Failure, usage};
@@ -23,17 +22,16 @@ pub struct Args {
     spec: Option<PathBuf>,
 }
 
-/// A file's meta, where it has a readable one.
-fn meta(path: &Path) -> Option<serde_json::Value> {
-    let bytes = std::fs::read(sidecar(path, ".meta.json")).ok()?;
-    serde_json::from_slice(&bytes).ok()
+/// A file's meta, where it has a readable one (merge names those it cannot read).
+fn meta(path: &Path) -> Option<Meta> {
+    Meta::read(path).ok()
 }
 
 pub fn run(args: &Args) -> Result<(), Failure> {
     out_file("--out", &args.out)?;
     let plan = args.spec.as_deref().map(SweepPlan::load).transpose()?;
     let first = args.parts.iter().find_map(|p| meta(p));
-    let robust = first.as_ref().is_some_and(|m| m["robust"] == true);
+    let robust = first.as_ref().is_some_and(|m| m.robust);
     let plan = match plan {
         Some(plan) if robust && plan.robust.is_none() => {
             return usage!(
@@ -43,7 +41,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         }
         // Checked before anything is written (merge checks that the parts
         // share one hash).
-        Some(plan) if robust && first.is_some_and(|m| m["spec"]["hash"] != plan.hash.as_str()) => {
+        Some(plan) if robust && first.is_some_and(|m| m.spec.hash != plan.hash) => {
             return usage!(
                 "--spec: `{}` is not the sweep file the parts ran (its hash differs: edited since?)",
                 args.spec.as_deref().unwrap_or(Path::new("")).display()
@@ -72,7 +70,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     let Some(plan) = plan.filter(|_| robust) else {
         return Ok(());
     };
-    let merged = meta(&runs_out).unwrap_or_default();
+    let merged = Meta::read(&runs_out)?;
     points::write(&plan, &runs_out, &merged, &args.out)?;
     eprintln!(
         "{}: {} design points",

@@ -206,12 +206,13 @@ use shiftsweep::sensitivity::study::StudyError;
 use shiftsweep::slurm::SlurmError;
 use shiftsweep::sweep::SpecError;
 use shiftsweep::sweep::merge::MergeError;
+use shiftsweep::sweep::meta::MetaError;
 use shiftsweep::sweep::plan::PlanError;
 use shiftsweep::sweep::run::RunError;
 use shiftsweep::sweep::shard::ShardEnvError;
 
 classify!(Input: Usage, SpecError, PlanError, ParamError, DataError, TableError, FitError,
-    LatticeError, ObjectiveError, ShardEnvError, UnknownIsa, CalError);
+    LatticeError, ObjectiveError, ShardEnvError, UnknownIsa, CalError, MetaError);
 classify!(Failed: std::io::Error, serde_json::Error, MapError, PlotError, StudyError,
     status::Incomplete, CalibrateError, DeviceError);
 
@@ -265,7 +266,8 @@ impl Classify for PipelineError {
             | PipelineError::Table(_)
             | PipelineError::Objective(_)
             | PipelineError::Grid { .. }
-            | PipelineError::Fresh(_) => Kind::Input,
+            | PipelineError::Fresh(_)
+            | PipelineError::Nominal(_) => Kind::Input,
             PipelineError::Map(_)
             | PipelineError::Plot(_)
             | PipelineError::Io { .. }

@@ -124,6 +124,7 @@ fn state(p: &Part) -> &'static str {
     match p.progress {
         Progress::Complete { .. } => "complete",
         Progress::Partial { .. } => "partial",
+        Progress::Unreadable(_) => "unreadable",
         Progress::Missing => "missing",
     }
 }

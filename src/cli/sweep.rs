@@ -6,7 +6,7 @@ use shiftsweep::sweep::run as sweep_run;
 use shiftsweep::sweep::shard::{ShardArg, shard_runs};
 use shiftsweep::sweep::{SweepPlan, points};
 
-use super::args::{DeviceArgs, PrecisionArg, at_least, out_file, runs_line};
+use super::args::{Running, at_least, out_file, runs_line};
 use super::{Failure, usage};
 
 #[derive(clap::Args)]
@@ -19,9 +19,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE.csv")]
     out: PathBuf,
     #[command(flatten)]
-    device: DeviceArgs,
-    #[arg(long, value_enum, default_value = "f32")]
-    precision: PrecisionArg,
+    running: Running,
     /// Only the runs with run % N == K (for job arrays); rejoin with `merge`.
     /// `auto`: K and N from a Slurm array task's or a Kubernetes Indexed
     /// Job's environment.
@@ -31,12 +29,6 @@ pub struct Args {
     /// job records, so an edited file cannot mix two sweeps).
     #[arg(long, value_name = "HASH")]
     spec_hash: Option<String>,
-    /// Continue an interrupted sweep from FILE.csv.partial.
-    #[arg(long)]
-    resume: bool,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
     /// Runs per checkpointed chunk (default: about a second of work).
     #[arg(long, value_name = "N", value_parser = at_least::<1>)]
     chunk: Option<usize>,
@@ -55,19 +47,18 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let shard = args.shard.map(ShardArg::resolve).transpose()?;
     out_file("--out", &args.out)?;
-    let backend = args.device.open(args.precision)?;
+    let backend = args.running.backend()?;
     let opts = sweep_run::Options {
         shard,
-        resume: args.resume,
-        progress: !args.quiet,
         chunk: args.chunk,
+        ..args.running.options()
     };
-    if !args.quiet {
+    if !args.running.quiet {
         let runs = shard_runs(plan.runs(), shard).len();
         eprintln!("{}", runs_line(&plan.name, runs, backend.as_ref()));
     }
     let summary = sweep_run::run(&plan, backend.as_ref(), &opts, &args.out)?;
-    if !args.quiet {
+    if !args.running.quiet {
         eprintln!(
             "{}: {} rows ({} computed) in {:.2} s, {:.0} runs/s, {:.3e} steps/s",
             args.out.display(),
@@ -75,7 +66,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             summary.computed,
             summary.wall_s,
             summary.runs_per_s,
-            summary.meta["steps_per_s"].as_f64().unwrap_or(0.0)
+            summary.meta.steps_per_s
         );
         if plan.robust.is_some() && shard.is_none() {
             eprintln!(

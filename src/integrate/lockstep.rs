@@ -26,8 +26,8 @@ use seq_macro::seq;
 use super::consts::{KINKS, RunConsts};
 use super::lanes::{Element, Mask, Pack, store};
 use crate::metrics::{
-    EXTREME_START, Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET,
-    windows_of,
+    EXTREME_START, EventMetric, Lockstepped, NOT_SAMPLED, Outcome, Precision, Record,
+    SignalSummary, UNSET, windows_of,
 };
 use crate::model::rhs::sig;
 use crate::model::{Model, ix};
@@ -121,10 +121,8 @@ impl Grid {
         };
         for (run, m) in models.iter().enumerate() {
             let p = &m.params;
-            let what = if p.dt != p0.dt {
-                "sim.dt"
-            } else if p.t_end != p0.t_end {
-                "sim.t_end"
+            let what = if let Some(key) = p.grid_differs(p0) {
+                key
             } else if windows_of(p) != grid.windows {
                 "windows"
             } else {
@@ -1407,12 +1405,12 @@ impl<E: Element, const W: usize> Group<E, W> {
         self.record(
             grid,
             k,
-            [
+            EventMetric::in_time_order(
                 lock & active,
                 unlock & active,
                 engage & active,
                 release & active,
-            ],
+            ),
             at,
         );
         seq!(i in 0..11 {

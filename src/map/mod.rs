@@ -36,12 +36,12 @@ pub struct Slice {
     /// Per response (the plan's order): `values[i·ny + j]` at (xs[i], ys[j]).
     pub values: Vec<Field>,
     /// Per response, on a grid: the local sensitivity at every cell.
-    pub local: Vec<Local>,
+    pub local: Vec<LocalSensitivity>,
 }
 
-/// Local sensitivity of one response over a slice.
+/// The local sensitivity of one response over a slice.
 #[derive(Clone, Debug)]
-pub struct Local {
+pub struct LocalSensitivity {
     /// `gradient[k][c]`: ∂y/∂x_k at cell c, in the response's unit per
     /// factor unit.
     pub gradient: Vec<Field>,
@@ -101,7 +101,7 @@ pub fn grid_slice(
                         .map(|(k, _)| k)
                 })
                 .collect();
-            Local {
+            LocalSensitivity {
                 gradient,
                 influential,
             }
@@ -210,7 +210,7 @@ pub enum MapError {
 }
 
 /// An objective's optimum to mark: its name and point (actual units).
-pub struct Optimum {
+pub struct Marker {
     pub name: String,
     pub x: Vec<f64>,
 }
@@ -255,7 +255,7 @@ pub fn stem(kind: &str, plan: &SweepPlan, s: &Slice, r: usize) -> String {
 pub fn write_slice(
     plan: &SweepPlan,
     s: &Slice,
-    optima: &[Optimum],
+    optima: &[Marker],
     what: &str,
     dir: &Path,
 ) -> Result<Vec<PathBuf>, MapError> {
@@ -398,11 +398,11 @@ pub fn grid_maps(
     fixed: &[usize],
     dir: &Path,
 ) -> Result<Vec<PathBuf>, MapError> {
-    let optima: Vec<Optimum> = plan
+    let optima: Vec<Marker> = plan
         .objectives
         .iter()
         .filter_map(|o| {
-            grid_optimum(lattice, plan, fields, o).map(|(m, _)| Optimum {
+            grid_optimum(lattice, plan, fields, o).map(|(m, _)| Marker {
                 name: o.name.clone(),
                 x: m.iter()
                     .enumerate()

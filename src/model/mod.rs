@@ -10,8 +10,8 @@ pub mod schedule;
 pub use aero::{Loads, Rotor};
 pub use derived::{Derived, Trim, ix};
 pub use params::{
-    Bound, ParamError, Params, SCALAR_KEYS, Value, WINDOW_KEYS, all_keys, flatten, key_unit,
-    nearest_key,
+    Bound, GRID_KEYS, ParamError, Params, SCALAR_KEYS, Value, WINDOW_KEYS, all_keys, flatten,
+    key_unit, nearest_key,
 };
 
 /// A validated parameter set with its derived constants.

@@ -54,7 +54,7 @@ pub enum Bound {
 }
 
 macro_rules! params {
-    ($( $field:ident : $key:literal = $default:expr, $bound:ident, $doc:literal; )*) => {
+    ($( $field:ident : $key:literal = $default:expr, $bound:ident, $doc:literal, $unit:literal; )*) => {
         /// Every scalar key of MODEL.md §1 and §6, in SI units, plus the two windows.
         #[derive(Clone, Debug, PartialEq)]
         pub struct Params {
@@ -74,6 +74,12 @@ macro_rules! params {
         /// The scalar keys in MODEL.md order, with their bound and meaning.
         pub const SCALAR_KEYS: &[(&str, Bound, &str)] = &[ $( ($key, Bound::$bound, $doc), )* ];
 
+        /// The SI unit of a scalar key (`kg/m³`, `N·m·s/rad`); `None` for a
+        /// dimensionless key or an unknown one.
+        pub fn key_unit(key: &str) -> Option<&'static str> {
+            match key { $( $key => Some($unit), )* _ => None }.filter(|u| !u.is_empty())
+        }
+
         impl Params {
             /// The value of a scalar key, `None` for an unknown one.
             pub fn get(&self, key: &str) -> Option<f64> {
@@ -88,61 +94,61 @@ macro_rules! params {
 }
 
 params! {
-    rho: "environment.rho" = 1.225, Positive, "air density ρ, kg/m³";
-    g: "environment.g" = 9.80665, Positive, "gravity g, m/s²";
-    mass: "environment.mass" = 4082.0, Positive, "gross mass m, kg";
-    climb_speed: "environment.climb_speed" = 0.0, NonNegative, "axial inflow v_c, m/s (hover = 0)";
-    blades: "rotor.blades" = 3.0, Positive, "blades per rotor N_b";
-    radius: "rotor.radius" = 5.49, Positive, "rotor radius R, m";
-    solidity: "rotor.solidity" = 0.127, Positive, "solidity σ";
-    lift_slope: "rotor.lift_slope" = 5.73, Positive, "lift slope a0, 1/rad";
-    drag_coeff: "rotor.drag_coeff" = 0.012, NonNegative, "profile drag coefficient C_D";
-    rotor_inertia: "rotor.inertia" = 1350.0, Positive, "polar inertia per rotor I_r, kg·m²";
-    mast_ratio: "mast.ratio" = 10.0, Positive, "parallel-train reduction i_p";
-    mast_stiffness: "mast.stiffness" = 8.5e5, Positive, "mast stiffness k_m, N·m/rad";
-    mast_damping: "mast.damping" = 6.8e3, NonNegative, "mast damping c_m, N·m·s/rad";
-    ratio_low: "gearbox.ratio_low" = 2.414, Positive, "low-gear ratio i_low = 1 + k1";
-    ratio_high: "gearbox.ratio_high" = 1.712, Positive, "high-gear ratio i_high = 1 + k2";
-    j_sun: "gearbox.j_sun" = 0.05, Positive, "sun + input gear inertia J_S, kg·m²";
-    j_carrier: "gearbox.j_carrier" = 0.6, Positive, "carrier + parallel train inertia J_C, kg·m²";
-    j_ring1: "gearbox.j_ring1" = 0.3, Positive, "ring R1 inertia J_R1, kg·m²";
-    j_ring2: "gearbox.j_ring2" = 0.4, Positive, "ring R2 inertia J_R2, kg·m²";
-    shaft_stiffness: "input_shaft.stiffness" = 3.5e4, Positive, "input shaft stiffness k_in, N·m/rad";
-    shaft_damping: "input_shaft.damping" = 20.0, NonNegative, "input shaft damping c_in, N·m·s/rad";
-    power_max: "engine.power_max" = 671e3, Positive, "maximum power per engine P_max, W";
-    speed_rated: "engine.speed_rated" = 628.3185, Positive, "rated engine speed Ω_e0, rad/s";
-    p1: "engine.p1" = 1.0, Finite, "engine shape p(w) = p1 w + p2 w² − p3 w³";
-    p2: "engine.p2" = 1.0, Finite, "engine shape coefficient p2";
-    p3: "engine.p3" = 1.0, Finite, "engine shape coefficient p3";
-    engine_lag: "engine.lag" = 0.15, Positive, "fuel-to-torque time constant τ_e, s";
-    engine_inertia: "engine.inertia" = 1.0, Positive, "power turbine + combining gearbox inertia J_e, kg·m²";
-    owc_stiffness: "owc.stiffness" = 2.0e5, Positive, "one-way clutch stiffness k_o, N·m/rad";
-    owc_stiffness_cubic: "owc.stiffness_cubic" = 0.0, NonNegative, "one-way clutch hardening k_o3, N·m/rad³";
-    owc_damping: "owc.damping" = 200.0, NonNegative, "one-way clutch damping c_o, N·m·s/rad";
-    piston_area: "clutch.piston_area" = 0.012, Positive, "piston area A_p, m²";
-    return_force: "clutch.return_force" = 2000.0, NonNegative, "return spring force F_ret, N";
-    mu_dynamic: "clutch.mu_dynamic" = 0.08, NonNegative, "dynamic friction coefficient μ_d";
-    mu_static: "clutch.mu_static" = 0.10, NonNegative, "static friction coefficient μ_s";
-    clutch_radius: "clutch.radius" = 0.15, Positive, "effective friction radius r_e, m";
-    faces: "clutch.faces" = 10.0, Positive, "number of friction faces n";
-    pressure_max: "clutch.pressure_max" = 1.2e6, NonNegative, "maximum clutch pressure p_max, Pa";
-    t_end: "sim.t_end" = 60.0, Positive, "simulated time, s";
-    dt: "sim.dt" = 1e-3, Positive, "fixed step of the lockstep integrators, s";
-    up_fue1_start: "schedule.up.fue1.start" = 15.0, Finite, "upshift fuel ramp start, engine 1 (Fue1), s";
-    up_fue2_start: "schedule.up.fue2.start" = 15.0, Finite, "upshift fuel ramp start, engine 2 (t_ha), s";
-    up_hyd_start: "schedule.up.hyd.start" = 12.0, Finite, "upshift clutch pressure ramp start (t_hb), s";
-    up_pit1_start: "schedule.up.pit1.start" = 12.0, Finite, "upshift pitch ramp start, rotor 1 (Pit1), s";
-    up_pit2_start: "schedule.up.pit2.start" = 9.0, Finite, "upshift pitch ramp start, rotor 2 (t_hc), s";
-    down_fue1_start: "schedule.down.fue1.start" = 45.0, Finite, "downshift fuel ramp start, engine 1 (Fue1), s";
-    down_fue2_start: "schedule.down.fue2.start" = 45.0, Finite, "downshift fuel ramp start, engine 2 (t_la), s";
-    down_hyd_start: "schedule.down.hyd.start" = 42.0, Finite, "downshift clutch pressure release start (t_lb), s";
-    down_pit1_start: "schedule.down.pit1.start" = 42.0, Finite, "downshift pitch ramp start, rotor 1 (Pit1), s";
-    down_pit2_start: "schedule.down.pit2.start" = 42.0, Finite, "downshift pitch ramp start, rotor 2 (t_lc), s";
-    up_fue_duration: "schedule.up.fue.duration" = 3.0, Positive, "upshift fuel ramp duration, s";
-    up_hyd_duration: "schedule.up.hyd.duration" = 2.0, Positive, "upshift pressure ramp duration, s";
-    up_pit_duration: "schedule.up.pit.duration" = 3.0, Positive, "upshift pitch ramp duration, s";
-    down_duration: "schedule.down.duration" = 3.0, Positive, "downshift ramp duration (fuel, pressure, pitch), s";
-    up_hyd_steepness: "schedule.up.hyd.steepness" = 3.0, NonNegative, "pressure ramp steepness κ (0 = linear)";
+    rho: "environment.rho" = 1.225, Positive, "air density ρ", "kg/m³";
+    g: "environment.g" = 9.80665, Positive, "gravity g", "m/s²";
+    mass: "environment.mass" = 4082.0, Positive, "gross mass m", "kg";
+    climb_speed: "environment.climb_speed" = 0.0, NonNegative, "axial inflow v_c (hover = 0)", "m/s";
+    blades: "rotor.blades" = 3.0, Positive, "blades per rotor N_b", "";
+    radius: "rotor.radius" = 5.49, Positive, "rotor radius R", "m";
+    solidity: "rotor.solidity" = 0.127, Positive, "solidity σ", "";
+    lift_slope: "rotor.lift_slope" = 5.73, Positive, "lift slope a0", "1/rad";
+    drag_coeff: "rotor.drag_coeff" = 0.012, NonNegative, "profile drag coefficient C_D", "";
+    rotor_inertia: "rotor.inertia" = 1350.0, Positive, "polar inertia per rotor I_r", "kg·m²";
+    mast_ratio: "mast.ratio" = 10.0, Positive, "parallel-train reduction i_p", "";
+    mast_stiffness: "mast.stiffness" = 8.5e5, Positive, "mast stiffness k_m", "N·m/rad";
+    mast_damping: "mast.damping" = 6.8e3, NonNegative, "mast damping c_m", "N·m·s/rad";
+    ratio_low: "gearbox.ratio_low" = 2.414, Positive, "low-gear ratio i_low = 1 + k1", "";
+    ratio_high: "gearbox.ratio_high" = 1.712, Positive, "high-gear ratio i_high = 1 + k2", "";
+    j_sun: "gearbox.j_sun" = 0.05, Positive, "sun + input gear inertia J_S", "kg·m²";
+    j_carrier: "gearbox.j_carrier" = 0.6, Positive, "carrier + parallel train inertia J_C", "kg·m²";
+    j_ring1: "gearbox.j_ring1" = 0.3, Positive, "ring R1 inertia J_R1", "kg·m²";
+    j_ring2: "gearbox.j_ring2" = 0.4, Positive, "ring R2 inertia J_R2", "kg·m²";
+    shaft_stiffness: "input_shaft.stiffness" = 3.5e4, Positive, "input shaft stiffness k_in", "N·m/rad";
+    shaft_damping: "input_shaft.damping" = 20.0, NonNegative, "input shaft damping c_in", "N·m·s/rad";
+    power_max: "engine.power_max" = 671e3, Positive, "maximum power per engine P_max", "W";
+    speed_rated: "engine.speed_rated" = 628.3185, Positive, "rated engine speed Ω_e0", "rad/s";
+    p1: "engine.p1" = 1.0, Finite, "engine shape p(w) = p1 w + p2 w² − p3 w³", "";
+    p2: "engine.p2" = 1.0, Finite, "engine shape coefficient p2", "";
+    p3: "engine.p3" = 1.0, Finite, "engine shape coefficient p3", "";
+    engine_lag: "engine.lag" = 0.15, Positive, "fuel-to-torque time constant τ_e", "s";
+    engine_inertia: "engine.inertia" = 1.0, Positive, "power turbine + combining gearbox inertia J_e", "kg·m²";
+    owc_stiffness: "owc.stiffness" = 2.0e5, Positive, "one-way clutch stiffness k_o", "N·m/rad";
+    owc_stiffness_cubic: "owc.stiffness_cubic" = 0.0, NonNegative, "one-way clutch hardening k_o3", "N·m/rad³";
+    owc_damping: "owc.damping" = 200.0, NonNegative, "one-way clutch damping c_o", "N·m·s/rad";
+    piston_area: "clutch.piston_area" = 0.012, Positive, "piston area A_p", "m²";
+    return_force: "clutch.return_force" = 2000.0, NonNegative, "return spring force F_ret", "N";
+    mu_dynamic: "clutch.mu_dynamic" = 0.08, NonNegative, "dynamic friction coefficient μ_d", "";
+    mu_static: "clutch.mu_static" = 0.10, NonNegative, "static friction coefficient μ_s", "";
+    clutch_radius: "clutch.radius" = 0.15, Positive, "effective friction radius r_e", "m";
+    faces: "clutch.faces" = 10.0, Positive, "number of friction faces n", "";
+    pressure_max: "clutch.pressure_max" = 1.2e6, NonNegative, "maximum clutch pressure p_max", "Pa";
+    t_end: "sim.t_end" = 60.0, Positive, "simulated time", "s";
+    dt: "sim.dt" = 1e-3, Positive, "fixed step of the lockstep integrators", "s";
+    up_fue1_start: "schedule.up.fue1.start" = 15.0, Finite, "upshift fuel ramp start, engine 1 (Fue1)", "s";
+    up_fue2_start: "schedule.up.fue2.start" = 15.0, Finite, "upshift fuel ramp start, engine 2 (t_ha)", "s";
+    up_hyd_start: "schedule.up.hyd.start" = 12.0, Finite, "upshift clutch pressure ramp start (t_hb)", "s";
+    up_pit1_start: "schedule.up.pit1.start" = 12.0, Finite, "upshift pitch ramp start, rotor 1 (Pit1)", "s";
+    up_pit2_start: "schedule.up.pit2.start" = 9.0, Finite, "upshift pitch ramp start, rotor 2 (t_hc)", "s";
+    down_fue1_start: "schedule.down.fue1.start" = 45.0, Finite, "downshift fuel ramp start, engine 1 (Fue1)", "s";
+    down_fue2_start: "schedule.down.fue2.start" = 45.0, Finite, "downshift fuel ramp start, engine 2 (t_la)", "s";
+    down_hyd_start: "schedule.down.hyd.start" = 42.0, Finite, "downshift clutch pressure release start (t_lb)", "s";
+    down_pit1_start: "schedule.down.pit1.start" = 42.0, Finite, "downshift pitch ramp start, rotor 1 (Pit1)", "s";
+    down_pit2_start: "schedule.down.pit2.start" = 42.0, Finite, "downshift pitch ramp start, rotor 2 (t_lc)", "s";
+    up_fue_duration: "schedule.up.fue.duration" = 3.0, Positive, "upshift fuel ramp duration", "s";
+    up_hyd_duration: "schedule.up.hyd.duration" = 2.0, Positive, "upshift pressure ramp duration", "s";
+    up_pit_duration: "schedule.up.pit.duration" = 3.0, Positive, "upshift pitch ramp duration", "s";
+    down_duration: "schedule.down.duration" = 3.0, Positive, "downshift ramp duration (fuel, pressure, pitch)", "s";
+    up_hyd_steepness: "schedule.up.hyd.steepness" = 3.0, NonNegative, "pressure ramp steepness κ (0 = linear)", "";
 }
 
 /// The two window keys, which take `[t0, t1]` arrays.
@@ -179,20 +185,16 @@ impl Value {
     }
 }
 
+/// The keys of the time grid t_k = k·dt, which every run of a lockstep batch
+/// shares: no factor or draw may set them.
+pub const GRID_KEYS: [&str; 2] = ["sim.dt", "sim.t_end"];
+
 /// Every known key: the scalar keys and the window keys.
 pub fn all_keys() -> impl Iterator<Item = &'static str> {
     SCALAR_KEYS
         .iter()
         .map(|(k, _, _)| *k)
         .chain(WINDOW_KEYS.iter().copied())
-}
-
-/// The unit of a scalar key: the last comma-separated part of its
-/// description, up to any remark ("m/s (hover = 0)" → "m/s"); `None` for a
-/// dimensionless key or an unknown one.
-pub fn key_unit(key: &str) -> Option<&'static str> {
-    let (_, _, doc) = SCALAR_KEYS.iter().find(|(k, _, _)| *k == key)?;
-    doc.rsplit_once(", ")?.1.split_whitespace().next()
 }
 
 /// The known key nearest to `key` (Jaro–Winkler on the dotted name), if any is close.
@@ -276,6 +278,11 @@ impl Params {
             path: shown,
             inner: Box::new(e),
         })
+    }
+
+    /// The first of [`GRID_KEYS`] whose value differs from `other`'s.
+    pub fn grid_differs(&self, other: &Params) -> Option<&'static str> {
+        GRID_KEYS.into_iter().find(|k| self.get(k) != other.get(k))
     }
 
     /// The number of fixed steps t_end/dt, checked to be whole.

@@ -27,8 +27,9 @@ pub struct Local {
     /// Multipliers of the constraints.
     pub z: Vec<f64>,
     pub iterations: usize,
-    /// max(‖∇f + Jᵀz‖∞ / (1 + ‖∇f‖∞), max cᵢ⁺, max |sᵢzᵢ|): the first-order
-    /// optimality error at `x`.
+    /// max(‖∇f + Jᵀz‖∞ / (1 + ‖∇f‖∞), max |cᵢ + sᵢ|, max |sᵢzᵢ|): the
+    /// first-order optimality error at `x` with its slacks s ≥ 0 (c(x) + s = 0
+    /// at a solution), as `kkt_of` measures it.
     pub kkt: f64,
     /// Largest constraint violation max(0, cᵢ).
     pub violation: f64,

@@ -57,35 +57,35 @@ pub struct Strategy {
 /// What a strategy is: the baseline, an optimum, or the best of an
 /// infeasible search.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Status {
+pub enum StrategyKind {
     Baseline,
     Optimum,
     Infeasible,
 }
 
-impl Status {
+impl StrategyKind {
     /// `optimum`, `infeasible` or `baseline`, as in optimum.csv.
     pub fn name(self) -> &'static str {
         match self {
-            Status::Baseline => "baseline",
-            Status::Optimum => "optimum",
-            Status::Infeasible => "infeasible",
+            StrategyKind::Baseline => "baseline",
+            StrategyKind::Optimum => "optimum",
+            StrategyKind::Infeasible => "infeasible",
         }
     }
 }
 
-impl std::fmt::Display for Status {
+impl std::fmt::Display for StrategyKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.pad(self.name())
     }
 }
 
 impl Strategy {
-    pub fn status(&self) -> Status {
+    pub fn status(&self) -> StrategyKind {
         match self.search {
-            Search::Baseline => Status::Baseline,
-            Search::Surface(_) | Search::Simulator(_) => Status::Optimum,
-            Search::Infeasible(_) => Status::Infeasible,
+            Search::Baseline => StrategyKind::Baseline,
+            Search::Surface(_) | Search::Simulator(_) => StrategyKind::Optimum,
+            Search::Infeasible(_) => StrategyKind::Infeasible,
         }
     }
 

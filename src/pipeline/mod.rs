@@ -20,15 +20,17 @@ use crate::optimize::Solution;
 use crate::optimize::pareto;
 use crate::optimize::pattern;
 use crate::optimize::simulator::Simulator;
-use crate::optimize::strategy::{On, Search, Status, Strategy};
+use crate::optimize::strategy::{On, Search, Strategy, StrategyKind};
 use crate::optimize::surrogate::{self, Fitted, NoSurface, Surfaces};
 use crate::report;
 use crate::report::figures::{self, Recording};
 use crate::report::plot::PlotError;
 use crate::results::{self, AtomicFile, Table, TableError};
 use crate::robust::column;
+use crate::robust::draws::RobustError;
 use crate::rsm::data::{Data, DataError};
 use crate::sweep::objective::Objective;
+use crate::sweep::plan::PlanError;
 use crate::sweep::run::{self as sweep_run, RunError};
 use crate::sweep::spec::DesignKind;
 use crate::sweep::{Coding, SweepPlan};
@@ -219,7 +221,11 @@ pub enum PipelineError {
     Table(#[from] TableError),
     /// The fresh draws of a robust study break the model (MODEL.md §1).
     #[error("the robust study's fresh draws: {0}")]
-    Fresh(String),
+    Fresh(#[source] RobustError),
+    /// The nominal model of a robust sweep (its uncertain keys at their
+    /// medians) breaks the model's rules.
+    #[error("the robust sweep's nominal model: {0}")]
+    Nominal(#[source] PlanError),
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
@@ -270,10 +276,10 @@ fn pictures(
         let fixed = map::mid_levels(plan, &lattice);
         map::grid_maps(plan, &lattice, &fields, &fixed, &maps_dir)?
     } else {
-        let optima: Vec<map::Optimum> = strategies
+        let optima: Vec<map::Marker> = strategies
             .iter()
-            .filter(|s| s.status() == Status::Optimum)
-            .map(|s| map::Optimum {
+            .filter(|s| s.status() == StrategyKind::Optimum)
+            .map(|s| map::Marker {
                 name: s.name.clone(),
                 x: s.x.clone(),
             })

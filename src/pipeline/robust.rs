@@ -26,30 +26,14 @@ use crate::optimize::strategy::{On, Strategy};
 use crate::optimize::{pattern, surrogate::Surfaces};
 use crate::report::plot;
 use crate::robust::column::{self, Column};
-use crate::robust::compare::{BOOTSTRAP_SEED, Checked, Comparison, FRESH, RESAMPLES, Study};
+use crate::robust::compare::{
+    BOOTSTRAP_SEED, Checked, Comparison, FRESH, OptimumKind, RESAMPLES, Study,
+};
 use crate::robust::draws::Robust;
 use crate::robust::{stats, summary};
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
 use crate::sweep::run::{self as sweep_run};
-
-/// The nominal model's sweep: the design without draws, every uncertain key
-/// at its median, the objectives in their nominal form.
-pub fn nominal_plan(plan: &SweepPlan, robust: &Robust) -> SweepPlan {
-    let mut n = plan.clone();
-    n.robust = None;
-    robust
-        .set(&robust.nominal(), &mut n.base)
-        .expect("validated keys");
-    n.objectives = plan
-        .objectives
-        .iter()
-        .filter_map(Objective::nominal)
-        .collect();
-    n.hash = format!("{}-nominal", plan.hash);
-    n.name = format!("{}-nominal", plan.name);
-    n
-}
 
 /// sd of a bootstrap sample (None below two finite values).
 fn spread(v: &[f64]) -> Option<f64> {
@@ -68,25 +52,75 @@ pub fn study(
     dir: &Path,
 ) -> Result<Study, PipelineError> {
     let robust = plan.robust.as_ref().expect("a robust sweep");
-    let nominal = nominal_plan(plan, robust);
+    let (pairs, mut files) = nominal_optima(plan, backend, opts, strategies, dir)?;
+    let seed = robust.seed.wrapping_add(1);
+    let fresh = robust
+        .redrawn(FRESH * robust.samples, seed, &plan.base)
+        .map_err(PipelineError::Fresh)?;
+    // Every objective's pair of points, simulated in one batch.
+    let sim = Simulator {
+        plan,
+        backend,
+        draws: Some(&fresh),
+    };
+    let xs: Vec<Vec<f64>> = pairs
+        .iter()
+        .flat_map(|p| [p.nominal.clone(), p.robust.clone()])
+        .collect();
+    let mut samples = sim.samples(&xs)?.into_iter();
+    let bootstrap = Bootstrap::new(fresh.samples);
+    let mut comparisons = Vec::new();
+    for pair in pairs {
+        let judge = Judge {
+            plan,
+            fresh: &fresh,
+            objective: pair.objective,
+            used: used_columns(pair.objective),
+            bootstrap: &bootstrap,
+        };
+        let nominal = judge.check(OptimumKind::Nominal, pair.nominal, samples.next().flatten());
+        let robust = judge.check(OptimumKind::Robust, pair.robust, samples.next().flatten());
+        comparisons.push(judge.compare(nominal, robust));
+    }
+    files.extend(pictures(plan, &comparisons, &dir.join("plots"))?);
+    Ok(Study {
+        fresh: fresh.samples,
+        seed,
+        comparisons,
+        files,
+    })
+}
+
+/// One objective's two optima, in actual units.
+struct Pair<'a> {
+    objective: &'a Objective,
+    nominal: Vec<f64>,
+    robust: Vec<f64>,
+}
+
+/// The nominal optimum of every objective `run` found a robust one for: the
+/// nominal model's sweep (`SweepPlan::nominal`) into `dir/nominal/`, fitted,
+/// and each objective's nominal form optimised on its surfaces. Returns the
+/// pairs and the files written.
+fn nominal_optima<'a>(
+    plan: &'a SweepPlan,
+    backend: &dyn Backend,
+    opts: &sweep_run::Options,
+    strategies: &[Strategy],
+    dir: &Path,
+) -> Result<(Vec<Pair<'a>>, Vec<PathBuf>), PipelineError> {
+    let nominal = plan
+        .nominal()
+        .expect("a robust sweep")
+        .map_err(PipelineError::Nominal)?;
     let nominal_dir = dir.join("nominal");
     std::fs::create_dir_all(&nominal_dir).map_err(io(&nominal_dir))?;
     let results = nominal_dir.join("results.csv");
     sweep_run::run(&nominal, backend, opts, &results)?;
     let fits = fit_all(&nominal, &results)?;
     let surfaces = Surfaces::of(&fits);
-    let nominal_sim = Simulator::new(&nominal, backend);
-    let mut files = vec![
-        results.clone(),
-        crate::results::sidecar(&results, ".meta.json"),
-    ];
-
-    let seed = robust.seed.wrapping_add(1);
-    let fresh = robust
-        .redrawn(FRESH * robust.samples, seed, &plan.base)
-        .map_err(|e| PipelineError::Fresh(e.to_string()))?;
-    // Each objective's pair of points, simulated in one batch.
-    let mut pairs: Vec<(&Objective, Vec<f64>, Vec<f64>)> = Vec::new();
+    let simulator = Simulator::new(&nominal, backend);
+    let mut pairs = Vec::new();
     for o in &plan.objectives {
         let (Some(n), Some(r)) = (
             nominal.objectives.iter().find(|n| n.name == o.name),
@@ -98,88 +132,127 @@ pub fn study(
             &nominal,
             n,
             &surfaces,
-            &nominal_sim,
+            &simulator,
             On::Surrogate,
             pattern::Settings::default(),
         )?;
-        pairs.push((o, n.x, r.x.clone()));
+        pairs.push(Pair {
+            objective: o,
+            nominal: n.x,
+            robust: r.x.clone(),
+        });
     }
-    let sim = Simulator {
-        plan,
-        backend,
-        draws: Some(&fresh),
-    };
-    let xs: Vec<Vec<f64>> = pairs
-        .iter()
-        .flat_map(|(_, n, r)| [n.clone(), r.clone()])
-        .collect();
-    let mut samples = sim.samples(&xs)?.into_iter();
-    let m = fresh.samples;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
-    let resamples: Vec<Vec<usize>> = (0..RESAMPLES)
-        .map(|_| (0..m).map(|_| rng.random_range(0..m)).collect())
-        .collect();
-    let all: Vec<usize> = (0..m).collect();
-    let mut comparisons = Vec::new();
-    for (o, xn, xr) in pairs {
-        // ok_fraction first (whether or not the objective names it), then
-        // every other column the objective uses.
-        let mut used = vec![column::ok_fraction()];
-        used.extend(
-            o.responses()
-                .into_iter()
-                .filter(|&k| k != column::ok_fraction()),
-        );
-        let value = |p: &Outcome| simulator::unconstrained_cost(o, p).map(|c| o.value(c));
-        let check = |kind, x: Vec<f64>, draws: Option<Vec<Outcome>>| {
-            let draws = draws.unwrap_or_default();
-            let point = (!draws.is_empty())
-                .then(|| summary::of_draws(&draws, &all, &plan.responses, &fresh));
-            let boot: Vec<Outcome> = if draws.is_empty() {
-                Vec::new()
-            } else {
-                resamples
-                    .iter()
-                    .map(|idx| summary::of_draws(&draws, idx, &plan.responses, &fresh))
-                    .collect()
-            };
-            let se = |f: &dyn Fn(&Outcome) -> Option<f64>| {
-                spread(
-                    &boot
-                        .iter()
-                        .map(|b| f(b).unwrap_or(f64::NAN))
-                        .collect::<Vec<_>>(),
-                )
-            };
-            let columns = used
-                .iter()
-                .map(|&k| {
-                    let v = point.as_ref().and_then(|p| p.value(k));
-                    (k, v, se(&|b| b.value(k)))
-                })
-                .collect();
-            let v = point.as_ref().and_then(&value);
-            let feasible = point.as_ref().map(|p| simulator::feasible(o, &x, p));
-            (
-                Checked {
-                    kind,
-                    x,
-                    value: v.zip(se(&value)),
-                    columns,
-                    feasible,
-                    point,
-                    draws,
-                },
-                boot,
-            )
+    let files = vec![
+        results.clone(),
+        crate::results::sidecar(&results, ".meta.json"),
+    ];
+    Ok((pairs, files))
+}
+
+/// The columns an objective's comparison shows: `ok_fraction` first
+/// (whether or not the objective names it), then every other one it uses.
+fn used_columns(o: &Objective) -> Vec<usize> {
+    let mut used = vec![column::ok_fraction()];
+    used.extend(
+        o.responses()
+            .into_iter()
+            .filter(|&k| k != column::ok_fraction()),
+    );
+    used
+}
+
+/// The bootstrap over m fresh draws: every draw once, and RESAMPLES
+/// resamples with replacement from BOOTSTRAP_SEED, the same for every
+/// strategy (so differences are paired).
+struct Bootstrap {
+    all: Vec<usize>,
+    resamples: Vec<Vec<usize>>,
+}
+
+impl Bootstrap {
+    fn new(m: usize) -> Bootstrap {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+        Bootstrap {
+            all: (0..m).collect(),
+            resamples: (0..RESAMPLES)
+                .map(|_| (0..m).map(|_| rng.random_range(0..m)).collect())
+                .collect(),
+        }
+    }
+}
+
+/// One objective judged under the fresh draws.
+struct Judge<'a> {
+    plan: &'a SweepPlan,
+    fresh: &'a Robust,
+    objective: &'a Objective,
+    used: Vec<usize>,
+    bootstrap: &'a Bootstrap,
+}
+
+/// A strategy judged, with its statistics over every bootstrap resample.
+struct Judged {
+    checked: Checked,
+    resampled: Vec<Outcome>,
+}
+
+impl Judge<'_> {
+    /// The objective's value without its constraints' penalties.
+    fn value(&self, p: &Outcome) -> Option<f64> {
+        simulator::unconstrained_cost(self.objective, p).map(|c| self.objective.value(c))
+    }
+
+    /// Strategy `x` (the `kind` optimum) under its fresh `draws` (None where a
+    /// draw's parameter set is invalid there): its statistics, their
+    /// bootstrap SEs, the objective's value and feasibility.
+    fn check(&self, kind: OptimumKind, x: Vec<f64>, draws: Option<Vec<Outcome>>) -> Judged {
+        let draws = draws.unwrap_or_default();
+        let of = |idx: &[usize]| summary::of_draws(&draws, idx, &self.plan.responses, self.fresh);
+        let point = (!draws.is_empty()).then(|| of(&self.bootstrap.all));
+        let resampled: Vec<Outcome> = if draws.is_empty() {
+            Vec::new()
+        } else {
+            self.bootstrap.resamples.iter().map(|idx| of(idx)).collect()
         };
-        let (nominal, nb) = check("nominal", xn, samples.next().flatten());
-        let (robust, rb) = check("robust", xr, samples.next().flatten());
+        let se = |f: &dyn Fn(&Outcome) -> Option<f64>| {
+            let v: Vec<f64> = resampled.iter().map(|b| f(b).unwrap_or(f64::NAN)).collect();
+            spread(&v)
+        };
+        let columns = self
+            .used
+            .iter()
+            .map(|&k| {
+                let v = point.as_ref().and_then(|p| p.value(k));
+                (k, v, se(&|b| b.value(k)))
+            })
+            .collect();
+        let v = point.as_ref().and_then(|p| self.value(p));
+        let feasible = point
+            .as_ref()
+            .map(|p| simulator::feasible(self.objective, &x, p));
+        Judged {
+            checked: Checked {
+                kind,
+                x,
+                value: v.zip(se(&|p| self.value(p))),
+                columns,
+                feasible,
+                point,
+                draws,
+            },
+            resampled,
+        }
+    }
+
+    /// Nominal minus robust, with the paired bootstrap SE: the objective's
+    /// value and every used column.
+    fn compare(&self, nominal: Judged, robust: Judged) -> Comparison {
         let paired = |f: &dyn Fn(&Outcome) -> Option<f64>| -> Option<(f64, f64)> {
-            let d = f(nominal.point.as_ref()?)? - f(robust.point.as_ref()?)?;
-            let diffs: Vec<f64> = nb
+            let d = f(nominal.checked.point.as_ref()?)? - f(robust.checked.point.as_ref()?)?;
+            let diffs: Vec<f64> = nominal
+                .resampled
                 .iter()
-                .zip(&rb)
+                .zip(&robust.resampled)
                 .map(|(a, b)| match (f(a), f(b)) {
                     (Some(a), Some(b)) => a - b,
                     _ => f64::NAN,
@@ -187,22 +260,18 @@ pub fn study(
                 .collect();
             Some((d, spread(&diffs)?))
         };
-        let savings = used.iter().map(|&k| (k, paired(&|p| p.value(k)))).collect();
-        comparisons.push(Comparison {
-            objective: o.name.clone(),
-            saving: paired(&value),
-            savings,
-            nominal,
-            robust,
-        });
+        Comparison {
+            objective: self.objective.name.clone(),
+            saving: paired(&|p| self.value(p)),
+            savings: self
+                .used
+                .iter()
+                .map(|&k| (k, paired(&|p| p.value(k))))
+                .collect(),
+            nominal: nominal.checked,
+            robust: robust.checked,
+        }
     }
-    files.extend(pictures(plan, &comparisons, &dir.join("plots"))?);
-    Ok(Study {
-        fresh: m,
-        seed,
-        comparisons,
-        files,
-    })
 }
 
 /// Per objective and response it uses, the ECDF of that response over the

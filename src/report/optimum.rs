@@ -304,10 +304,10 @@ pub fn markdown(
          Sweep: {} runs on {} ({}), {}, dt = {} s. Surfaces: `[fit]` model {}{}.\n",
         plan.name,
         sweep.rows,
-        meta["backend"].as_str().unwrap_or("?"),
-        meta["adapter"].as_str().unwrap_or("?"),
-        meta["precision"].as_str().unwrap_or("?"),
-        meta["dt"],
+        meta.backend,
+        meta.adapter,
+        meta.precision.name(),
+        meta.dt,
         plan.fit.model.name(),
         plan.fit
             .reduce

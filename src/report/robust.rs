@@ -32,7 +32,7 @@ pub fn csv(plan: &SweepPlan, study: &Study) -> String {
                     out,
                     "{},{},{},{},",
                     c.objective,
-                    s.kind,
+                    s.kind.name(),
                     f.name,
                     fmt_float(*x)
                 );
@@ -42,7 +42,7 @@ pub fn csv(plan: &SweepPlan, study: &Study) -> String {
                 out,
                 "{},{},value,{},{}",
                 c.objective,
-                s.kind,
+                s.kind.name(),
                 full(v),
                 full(e)
             );
@@ -51,7 +51,7 @@ pub fn csv(plan: &SweepPlan, study: &Study) -> String {
                     out,
                     "{},{},{},{},{}",
                     c.objective,
-                    s.kind,
+                    s.kind.name(),
                     column::name(k),
                     full(v),
                     full(e)
@@ -89,7 +89,7 @@ fn pm(v: Option<f64>, e: Option<f64>) -> String {
 
 fn strategy_row(plan: &SweepPlan, s: &Checked) -> Vec<String> {
     let (v, e) = split(s.value);
-    let mut row = vec![s.kind.to_string()];
+    let mut row = vec![s.kind.name().to_string()];
     row.extend(plan.assignments(&s.x, |_| true, |x| sig(x, 6)));
     row.push(pm(v, e));
     row.push(match s.feasible {

@@ -14,11 +14,29 @@ pub const RESAMPLES: usize = 400;
 /// The bootstrap's generator seed.
 pub const BOOTSTRAP_SEED: u64 = 0x5eed;
 
+/// Which of an objective's two optima a strategy is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptimumKind {
+    /// Optimised on the nominal model's surfaces.
+    Nominal,
+    /// Optimised on the per-point statistics' surfaces.
+    Robust,
+}
+
+impl OptimumKind {
+    /// `nominal` or `robust`, as robust.csv and robust.md name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            OptimumKind::Nominal => "nominal",
+            OptimumKind::Robust => "robust",
+        }
+    }
+}
+
 /// One strategy under the fresh draws.
 #[derive(Clone, Debug)]
 pub struct Checked {
-    /// `nominal` or `robust`.
-    pub kind: &'static str,
+    pub kind: OptimumKind,
     pub x: Vec<f64>,
     /// The point's column values over the fresh draws (None where a draw's
     /// parameter set is invalid there).

@@ -8,7 +8,7 @@ use statrs::distribution::{ContinuousCDF, Normal};
 
 use super::dist::{Distribution, UncertainSpec, unit_draws};
 use super::stats::{DEFAULT, Statistic};
-use crate::model::{ParamError, Params, Value};
+use crate::model::{GRID_KEYS, ParamError, Params, Value};
 
 /// `[robust]` as written.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -102,9 +102,6 @@ pub enum RobustError {
         error: ParamError,
     },
 }
-
-/// Keys no draw may set: every run of a lockstep batch shares the grid.
-const GRID_KEYS: [&str; 2] = ["sim.dt", "sim.t_end"];
 
 impl Robust {
     /// The robust design of a sweep, or None where it has none. Each draw is

@@ -138,24 +138,27 @@ fn data_range(x: &[f64], d: usize) -> Vec<Coding> {
 /// every factor asked for; `None` when there is no meta file or it lacks one
 /// of the factors (then the data's range codes them all).
 fn read_meta_coding(csv: &Path, factors: &[String]) -> Result<Option<Vec<Coding>>, DataError> {
-    let meta = crate::results::sidecar(csv, ".meta.json");
-    let Ok(text) = std::fs::read_to_string(&meta) else {
+    let path = crate::results::sidecar(csv, ".meta.json");
+    if !path.is_file() {
         return Ok(None);
-    };
-    let bad = |message: String| DataError::Meta {
-        file: meta.clone(),
-        name: "factors".into(),
-        message,
-    };
-    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
-    let mut bounds = HashMap::new();
-    for f in value["factors"].as_array().into_iter().flatten() {
-        let (Some(name), Some(low), Some(high)) =
-            (f["name"].as_str(), f["low"].as_f64(), f["high"].as_f64())
-        else {
-            return Err(bad(format!("entry {f} lacks name, low or high")));
-        };
-        bounds.insert(name.to_string(), Coding { low, high });
     }
+    let meta = crate::sweep::Meta::read(csv).map_err(|e| DataError::Meta {
+        file: path.clone(),
+        name: "factors".into(),
+        message: e.message,
+    })?;
+    let bounds: HashMap<String, Coding> = meta
+        .factors
+        .into_iter()
+        .map(|f| {
+            (
+                f.name,
+                Coding {
+                    low: f.low,
+                    high: f.high,
+                },
+            )
+        })
+        .collect();
     Ok(factors.iter().map(|f| bounds.get(f).copied()).collect())
 }

@@ -5,6 +5,22 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// `n` points drawn uniformly and independently over `ranges` ([low, high]
+/// each, natural units, not coded) from `seed` (ChaCha8, one draw per point
+/// and range in order): the random strategies of `bench`, the
+/// work-precision study and the tests, drawn one way.
+pub fn uniform(ranges: &[(f64, f64)], n: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            ranges
+                .iter()
+                .map(|&(low, high)| rng.random_range(low..=high))
+                .collect()
+        })
+        .collect()
+}
+
 /// Full factorial over `levels[i]` equally spaced levels per factor, ends
 /// included. Order: the first factor varies slowest, the last fastest.
 pub fn grid(levels: &[usize]) -> Vec<Vec<f64>> {

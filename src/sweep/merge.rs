@@ -8,6 +8,7 @@ use std::path::Path;
 
 use thiserror::Error;
 
+use super::meta::Meta;
 use super::parts::Part as PartState;
 use crate::results::{AtomicFile, csv as results, sidecar};
 
@@ -28,7 +29,7 @@ struct Part {
     path: String,
     header: String,
     rows: Vec<(usize, String)>,
-    meta: serde_json::Value,
+    meta: Meta,
 }
 
 fn read_part(path: &Path) -> Result<Part, MergeError> {
@@ -38,16 +39,11 @@ fn read_part(path: &Path) -> Result<Part, MergeError> {
         source,
     };
     let text = std::fs::read_to_string(path).map_err(io)?;
-    let meta_path = sidecar(path, ".meta.json");
-    let meta: serde_json::Value = std::fs::read(&meta_path)
-        .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok())
-        .ok_or_else(|| {
-            MergeError::Mismatch(format!(
-                "{shown}: its meta file {} is missing or unreadable (is the part complete?)",
-                meta_path.display()
-            ))
-        })?;
+    let meta = Meta::read(path).map_err(|e| {
+        MergeError::Mismatch(format!(
+            "{shown}: its meta file is missing or unreadable (is the part complete?): {e}"
+        ))
+    })?;
     let mut lines = text.lines();
     let header = lines
         .next()
@@ -88,12 +84,10 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
         .map(|p| read_part(&p.path))
         .collect::<Result<_, _>>()?;
     let first = &parts[0];
-    let hash = &first.meta["spec"]["hash"];
-    let total = first.meta["runs"].as_u64().ok_or_else(|| {
-        MergeError::Mismatch(format!("{}: its meta file has no run count", first.path))
-    })? as usize;
+    let hash = &first.meta.spec.hash;
+    let total = first.meta.runs;
     for p in &parts[1..] {
-        if &p.meta["spec"]["hash"] != hash {
+        if &p.meta.spec.hash != hash {
             return Err(MergeError::Mismatch(format!(
                 "{} and {} come from different sweep files (spec hashes differ)",
                 first.path, p.path
@@ -105,11 +99,19 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
                 first.path, p.path
             )));
         }
-        for key in ["backend", "precision"] {
-            if p.meta[key] != first.meta[key] {
+        let differ = [
+            ("backend", &first.meta.backend, &p.meta.backend),
+            (
+                "precision",
+                &first.meta.precision.name().to_string(),
+                &p.meta.precision.name().to_string(),
+            ),
+        ];
+        for (key, a, b) in differ {
+            if a != b {
                 return Err(MergeError::Mismatch(format!(
-                    "{} and {} differ in {key} ({} vs {})",
-                    first.path, p.path, first.meta[key], p.meta[key]
+                    "{} and {} differ in {key} (\"{a}\" vs \"{b}\")",
+                    first.path, p.path
                 )));
             }
         }
@@ -160,27 +162,13 @@ pub fn merge(parts: &[&Path], out: &Path) -> Result<usize, MergeError> {
         f.writer().write_all(line.as_bytes()).map_err(io(out))?;
     }
     let mut meta = first.meta.clone();
-    let wall: f64 = parts
-        .iter()
-        .filter_map(|p| p.meta["wall_time_s"].as_f64())
-        .sum();
-    let computed: u64 = parts
-        .iter()
-        .filter_map(|p| p.meta["computed_runs"].as_u64())
-        .sum();
-    meta["shard"] = serde_json::Value::Null;
-    meta["rows"] = total.into();
-    meta["wall_time_s"] = wall.into();
-    meta["computed_runs"] = computed.into();
-    meta["merged_from"] = parts
-        .iter()
-        .map(|p| p.path.clone())
-        .collect::<Vec<_>>()
-        .into();
+    meta.shard = None;
+    meta.rows = total;
+    meta.wall_time_s = parts.iter().map(|p| p.meta.wall_time_s).sum();
+    meta.computed_runs = parts.iter().map(|p| p.meta.computed_runs).sum();
+    meta.merged_from = Some(parts.iter().map(|p| p.path.clone()).collect());
     let meta_path = sidecar(out, ".meta.json");
-    let mut mf = AtomicFile::create(&meta_path).map_err(io(&meta_path))?;
-    serde_json::to_writer_pretty(mf.writer(), &meta).map_err(|e| io(&meta_path)(e.into()))?;
-    mf.writer().write_all(b"\n").map_err(io(&meta_path))?;
+    let mf = meta.create(out).map_err(io(&meta_path))?;
     f.commit().map_err(io(out))?;
     mf.commit().map_err(io(&meta_path))?;
     Ok(total)

@@ -21,7 +21,7 @@ impl Part {
         let progress = run::progress(path);
         let shard = shard.or(match &progress {
             Progress::Complete { shard, .. } | Progress::Partial { shard, .. } => *shard,
-            Progress::Missing => None,
+            Progress::Unreadable(_) | Progress::Missing => None,
         });
         Part {
             path: path.to_path_buf(),
@@ -35,7 +35,7 @@ impl Part {
         match self.progress {
             Progress::Complete { rows, .. } => rows,
             Progress::Partial { done, .. } => done,
-            Progress::Missing => 0,
+            Progress::Unreadable(_) | Progress::Missing => 0,
         }
     }
 
@@ -47,7 +47,7 @@ impl Part {
     pub fn hash(&self) -> Option<&str> {
         match &self.progress {
             Progress::Complete { hash, .. } | Progress::Partial { hash, .. } => Some(hash),
-            Progress::Missing => None,
+            Progress::Unreadable(_) | Progress::Missing => None,
         }
     }
 
@@ -55,7 +55,7 @@ impl Part {
     fn plan_runs(&self) -> usize {
         match self.progress {
             Progress::Complete { runs, .. } | Progress::Partial { runs, .. } => runs,
-            Progress::Missing => 0,
+            Progress::Unreadable(_) | Progress::Missing => 0,
         }
     }
 
@@ -66,9 +66,10 @@ impl Part {
             .filter(|_| runs > 0)
             .map(|s| format!(" of {}", s.runs(runs).len()))
             .unwrap_or_default();
-        let state = match self.progress {
+        let state = match &self.progress {
             Progress::Complete { rows, .. } => format!("complete, {rows} rows"),
             Progress::Partial { done, .. } => format!("partial, {done}{of} rows"),
+            Progress::Unreadable(why) => format!("unreadable ({why})"),
             Progress::Missing => "nothing written".into(),
         };
         format!("{}: {state}", self.path.display())

@@ -13,7 +13,7 @@ use super::objective::{Objective, ResolveError};
 use super::spec::FitSpec;
 use super::spec::{Alpha, DesignSpec, FactorSpec, Levels, SweepSpec};
 use crate::metrics::{response_index, response_names};
-use crate::model::{Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
+use crate::model::{GRID_KEYS, Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
 use crate::robust::draws::{FactorInfo, Robust, RobustError};
 use crate::robust::{column, summary};
 
@@ -299,6 +299,41 @@ impl SweepPlan {
         SweepPlan::new(spec, hash)
     }
 
+    /// The nominal model's sweep of a robust one: the same design without
+    /// draws or jitter, every uncertain key at its median, the objectives in
+    /// their nominal form ([`Objective::nominal`]). Built by [`SweepPlan::new`]
+    /// from the spec so changed, its hash the file's with "nominal" folded in
+    /// (as [`SweepPlan::with_design`]'s), so that its results never resume
+    /// from the robust sweep's or back. None for a sweep that is not robust.
+    pub fn nominal(&self) -> Option<Result<SweepPlan, PlanError>> {
+        let robust = self.robust.as_ref()?;
+        let mut spec = self.spec.clone();
+        spec.name = format!("{}-nominal", self.name);
+        for (u, x) in robust.uncertain.iter().zip(robust.nominal()) {
+            set_key(&mut spec.model, &u.key, toml::Value::Float(x));
+        }
+        spec.uncertain.clear();
+        spec.robust = None;
+        for f in &mut spec.factor {
+            f.jitter_sd = None;
+        }
+        // The objectives name the robust sweep's statistics, which the
+        // nominal sweep lacks: their nominal forms replace them.
+        spec.objective.clear();
+        let hash = format!(
+            "{:x}",
+            Sha256::digest(format!("{} nominal", self.hash).as_bytes())
+        );
+        Some(SweepPlan::new(spec, hash).map(|mut plan| {
+            plan.objectives = self
+                .objectives
+                .iter()
+                .filter_map(Objective::nominal)
+                .collect();
+            plan
+        }))
+    }
+
     /// Validates a parsed spec; errors name the entry.
     pub fn new(spec: SweepSpec, hash: String) -> Result<SweepPlan, PlanError> {
         let mut base = Params::default();
@@ -522,6 +557,28 @@ impl SweepPlan {
     }
 }
 
+/// Sets the dotted `key` (`clutch.mu_static`) in a model table to `value`,
+/// creating or replacing the tables on its path.
+fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) {
+    match key.split_once('.') {
+        None => {
+            table.insert(key.to_string(), value);
+        }
+        Some((head, rest)) => {
+            let entry = table
+                .entry(head.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if !entry.is_table() {
+                *entry = toml::Value::Table(toml::Table::new());
+            }
+            let toml::Value::Table(inner) = entry else {
+                unreachable!("made a table above")
+            };
+            set_key(inner, rest, value);
+        }
+    }
+}
+
 fn factor(index: usize, f: &FactorSpec, all: &[FactorSpec]) -> Result<Factor, PlanError> {
     let fail = |problem| PlanError::Factor {
         index,
@@ -550,7 +607,7 @@ fn factor(index: usize, f: &FactorSpec, all: &[FactorSpec]) -> Result<Factor, Pl
             suggestion: nearest_key(&f.key),
         }));
     }
-    if f.key == "sim.dt" || f.key == "sim.t_end" {
+    if GRID_KEYS.contains(&f.key.as_str()) {
         return Err(fail(FactorError::Fixed(f.key.clone())));
     }
     if !(f.low.is_finite() && f.high.is_finite()) || f.low >= f.high {

@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use super::SweepPlan;
+use super::meta::{JitterMeta, Meta, PointsMeta, UncertainMeta};
 use super::run::RunError;
 use crate::results::{AtomicFile, Table, sidecar};
 use crate::robust::summary;
@@ -21,7 +22,7 @@ pub fn samples_path(out: &Path) -> PathBuf {
 pub fn write(
     plan: &SweepPlan,
     samples: &Path,
-    samples_meta: &serde_json::Value,
+    samples_meta: &Meta,
     out: &Path,
 ) -> Result<(), RunError> {
     let robust = plan.robust.as_ref().expect("a robust sweep");
@@ -44,33 +45,39 @@ pub fn write(
         &table,
     );
     let mut meta = samples_meta.clone();
-    let extra = serde_json::json!({
-        "samples_file": samples.display().to_string(),
-        "points": plan.points.len(),
-        "rows": plan.points.len(),
-        "samples_per_point": robust.samples,
-        "seed": robust.seed,
-        "draws": "Owen-scrambled Sobol' points (sobol_burley), at the middle of their 2^-24 cells, through each inverse CDF; the same draws at every point",
-        "quantiles": "linear interpolation between order statistics (numpy's default, type 7)",
-        "statistics_over": "the ok draws of each point; ok_fraction is their share",
-        "uncertain": robust.uncertain.iter().map(|u| serde_json::json!({
-            "key": u.key,
-            "dist": format!("{:?}", u.dist),
-            "times": u.times.map(|j| robust.uncertain[j].key.clone()),
-        })).collect::<Vec<_>>(),
-        "jitter": robust.jitter.iter().map(|j| serde_json::json!({"factor": plan.factors[j.factor].name, "sd": j.sd})).collect::<Vec<_>>(),
-        "statistics": robust.statistics.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(),
+    meta.rows = plan.points.len();
+    meta.points = Some(PointsMeta {
+        samples_file: samples.display().to_string(),
+        points: plan.points.len(),
+        samples_per_point: robust.samples,
+        seed: robust.seed,
+        draws: "Owen-scrambled Sobol' points (sobol_burley), at the middle of their 2^-24 cells, through each inverse CDF; the same draws at every point".into(),
+        quantiles: "linear interpolation between order statistics (numpy's default, type 7)".into(),
+        statistics_over: "the ok draws of each point; ok_fraction is their share".into(),
+        uncertain: robust
+            .uncertain
+            .iter()
+            .map(|u| UncertainMeta {
+                key: u.key.clone(),
+                dist: format!("{:?}", u.dist),
+                times: u.times.map(|j| robust.uncertain[j].key.clone()),
+            })
+            .collect(),
+        jitter: robust
+            .jitter
+            .iter()
+            .map(|j| JitterMeta {
+                factor: plan.factors[j.factor].name.clone(),
+                sd: j.sd,
+            })
+            .collect(),
+        statistics: robust.statistics.iter().map(|(n, _)| n.clone()).collect(),
     });
-    if let (Some(m), serde_json::Value::Object(e)) = (meta.as_object_mut(), extra) {
-        m.extend(e);
-    }
     let io = |path: &Path| {
         let path = path.display().to_string();
         move |source| RunError::Io { path, source }
     };
     AtomicFile::write(out, text.as_bytes()).map_err(io(out))?;
-    let mut bytes = serde_json::to_vec_pretty(&meta).expect("JSON values serialise");
-    bytes.push(b'\n');
     let meta_path = sidecar(out, ".meta.json");
-    AtomicFile::write(&meta_path, &bytes).map_err(io(&meta_path))
+    AtomicFile::write(&meta_path, &meta.to_bytes()).map_err(io(&meta_path))
 }

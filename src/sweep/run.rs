@@ -10,14 +10,13 @@ use std::path::Path;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 use thiserror::Error;
 
+use super::meta::Meta;
 use super::shard::{Shard, shard_runs};
 use super::{SweepPlan, points};
 use crate::backend::{Backend, DeviceError};
 use crate::metrics::Record;
-use crate::model::{Params, SCALAR_KEYS};
 use crate::results::{AtomicFile, TableError, csv as results, sidecar};
 
 /// How a sweep runs.
@@ -65,7 +64,7 @@ pub struct Summary {
     pub computed: usize,
     pub wall_s: f64,
     pub runs_per_s: f64,
-    pub meta: serde_json::Value,
+    pub meta: Meta,
 }
 
 /// The sidecar that ties a partial file to its sweep.
@@ -82,17 +81,6 @@ struct Journal {
     runs: usize,
     /// Wall time spent on the rows already in the partial file, s.
     elapsed_s: f64,
-}
-
-/// Every key of a parameter set, for the meta file.
-pub fn params_json(p: &Params) -> serde_json::Value {
-    let mut m = serde_json::Map::new();
-    for (k, _, _) in SCALAR_KEYS {
-        m.insert(k.to_string(), json!(p.get(k).expect("listed key")));
-    }
-    m.insert("windows.up".into(), json!(p.window_up));
-    m.insert("windows.down".into(), json!(p.window_down));
-    serde_json::Value::Object(m)
 }
 
 /// Runs the plan (or its shard) into `out`. A robust sweep run whole writes
@@ -138,13 +126,13 @@ fn rows(
     let meta_path = sidecar(out, ".meta.json");
     if opts.resume
         && !partial.exists()
-        && let Some(meta) = finished(out, &meta_path, &journal)
+        && let Some(meta) = finished(out, &journal)
     {
         // Already complete: resuming it is a no-op.
         return Ok(Summary {
             rows: runs.len(),
             computed: 0,
-            wall_s: meta["wall_time_s"].as_f64().unwrap_or(0.0),
+            wall_s: meta.wall_time_s,
             runs_per_s: 0.0,
             meta,
         });
@@ -196,31 +184,17 @@ fn rows(
     } else {
         0.0
     };
-    let p = &plan.base;
-    let meta = json!({
-        "spec": { "name": plan.name, "hash": plan.hash },
-        "design": plan.design.kind().name(),
-        "factors": plan.factors.iter().map(|f| json!({"name": f.name, "key": f.key, "low": f.low, "high": f.high})).collect::<Vec<_>>(),
-        "model": params_json(p),
-        "runs": plan.runs(),
-        "robust": plan.robust.is_some(),
-        "rows": runs.len(),
-        "shard": opts.shard.map(|s| s.to_string()),
-        "backend": backend.name(),
-        "adapter": backend.adapter(),
-        "precision": backend.precision().name(),
-        "dt": p.dt,
-        "t_end": p.t_end,
-        "steps_per_run": p.steps(),
-        "version": env!("CARGO_PKG_VERSION"),
-        "wall_time_s": wall,
-        "computed_runs": computed,
-        "runs_per_s": runs_per_s,
-        "steps_per_s": runs_per_s * p.steps() as f64,
-    });
-    let mut mf = AtomicFile::create(&meta_path).map_err(io(&meta_path))?;
-    serde_json::to_writer_pretty(mf.writer(), &meta).map_err(|e| io(&meta_path)(e.into()))?;
-    mf.writer().write_all(b"\n").map_err(io(&meta_path))?;
+    let mut meta = Meta::of(
+        plan,
+        runs.len(),
+        opts.shard,
+        (backend.name(), backend.adapter(), backend.precision()),
+    );
+    meta.wall_time_s = wall;
+    meta.computed_runs = computed;
+    meta.runs_per_s = runs_per_s;
+    meta.steps_per_s = runs_per_s * plan.base.steps() as f64;
+    let mf = meta.create(out).map_err(io(&meta_path))?;
     std::fs::rename(&partial, out).map_err(io(out))?;
     mf.commit().map_err(io(&meta_path))?;
     let _ = std::fs::remove_file(&journal_path);
@@ -252,25 +226,26 @@ pub enum Progress {
         hash: String,
         shard: Option<Shard>,
     },
-    /// Nothing readable: not started, or its files are damaged.
+    /// `out` and a meta file that is not one of ours (old, foreign or
+    /// damaged), and why.
+    Unreadable(String),
+    /// Nothing readable: not started, or its partial files are damaged.
     Missing,
 }
 
 /// What `out` holds: a finished file, a partial one (complete lines only, as
 /// `resume` would keep them), or nothing.
 pub fn progress(out: &Path) -> Progress {
-    let meta: Option<serde_json::Value> = std::fs::read(sidecar(out, ".meta.json"))
-        .ok()
-        .and_then(|b| serde_json::from_slice(&b).ok());
     // A finished file's row count is its meta file's (the file is not read).
-    if let Some(meta) = meta.filter(|_| out.is_file())
-        && let Some(rows) = meta["rows"].as_u64()
-    {
-        return Progress::Complete {
-            rows: rows as usize,
-            runs: meta["runs"].as_u64().unwrap_or(0) as usize,
-            hash: meta["spec"]["hash"].as_str().unwrap_or("").to_string(),
-            shard: meta["shard"].as_str().and_then(|s| s.parse().ok()),
+    if out.is_file() && sidecar(out, ".meta.json").is_file() {
+        return match Meta::read(out) {
+            Ok(meta) => Progress::Complete {
+                rows: meta.rows,
+                runs: meta.runs,
+                hash: meta.spec.hash,
+                shard: meta.shard,
+            },
+            Err(e) => Progress::Unreadable(e.to_string()),
         };
     }
     let journal: Option<Journal> = std::fs::read(sidecar(out, ".partial.json"))
@@ -295,17 +270,17 @@ pub fn progress(out: &Path) -> Progress {
 
 /// The meta file of a finished `out` written by this very sweep, shard,
 /// backend and precision, with a header that matches.
-fn finished(out: &Path, meta_path: &Path, j: &Journal) -> Option<serde_json::Value> {
-    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(meta_path).ok()?).ok()?;
+fn finished(out: &Path, j: &Journal) -> Option<Meta> {
+    let meta = Meta::read(out).ok()?;
     let header = std::fs::read_to_string(out)
         .ok()?
         .lines()
         .next()?
         .to_string();
-    let same = meta["spec"]["hash"] == j.hash.as_str()
-        && meta["shard"] == json!(j.shard.map(|s| s.to_string()))
-        && meta["backend"] == j.backend.as_str()
-        && meta["precision"] == j.precision.as_str()
+    let same = meta.spec.hash == j.hash
+        && meta.shard == j.shard
+        && meta.backend == j.backend
+        && meta.precision.name() == j.precision
         && header == j.header;
     same.then_some(meta)
 }

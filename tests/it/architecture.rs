@@ -1,6 +1,7 @@
 //! The layering of docs/DESIGN.md as a test: the top-level modules of `src/`
 //! import each other (`crate::…`) along a DAG. Any cycle fails, naming the
-//! modules and a file of each edge in it.
+//! modules and a file of each edge in it, and so does any import up the
+//! layer table DESIGN.md gives (read from it), naming the file.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -138,59 +139,97 @@ fn top_level_modules_form_a_dag() {
     }
 }
 
-/// The DAG is the intended one: physics and backends never import the
-/// layers that use them (DESIGN.md: model → integrate/metrics → backend,
-/// gpu → sweep → results users → report → pipeline).
-#[test]
-fn lower_layers_do_not_import_higher_ones() {
-    let g = graph();
-    let forbidden: [(&str, &[&str]); 5] = [
-        (
-            "model",
-            &[
-                "integrate",
-                "backend",
-                "gpu",
-                "sweep",
-                "rsm",
-                "optimize",
-                "report",
-                "pipeline",
-            ],
-        ),
-        (
-            "integrate",
-            &[
-                "backend", "gpu", "sweep", "rsm", "optimize", "report", "pipeline",
-            ],
-        ),
-        (
-            "sweep",
-            &[
-                "rsm",
-                "optimize",
-                "sensitivity",
-                "map",
-                "slurm",
-                "report",
-                "pipeline",
-            ],
-        ),
-        (
-            "results",
-            &["sweep", "rsm", "optimize", "report", "pipeline"],
-        ),
-        ("report", &["pipeline"]),
-    ];
-    for (low, high) in forbidden {
-        for h in high {
-            assert!(
-                !g.get(low).is_some_and(|e| e.contains_key(*h)),
-                "{low} imports {h} ({})",
-                g[low][*h]
-            );
+/// The layer table of docs/DESIGN.md ("### Layering": one numbered line per
+/// layer, its modules in backticks): module → layer, lowest first.
+fn layers() -> BTreeMap<String, usize> {
+    let design = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/DESIGN.md");
+    let text = std::fs::read_to_string(&design).expect("docs/DESIGN.md");
+    let section = text
+        .split("### Layering\n")
+        .nth(1)
+        .expect("DESIGN.md has a Layering section");
+    let mut out = BTreeMap::new();
+    for line in section.lines().skip_while(|l| !l.starts_with("1. ")) {
+        let Some((n, rest)) = line.split_once(". ") else {
+            break;
+        };
+        let Ok(layer) = n.parse::<usize>() else {
+            break;
+        };
+        for name in rest.split('`').skip(1).step_by(2) {
+            out.insert(name.to_string(), layer);
         }
     }
+    out
+}
+
+/// The imports of `g` that go up the layer table `layer`, each as
+/// "low (layer) → high (layer), file", and the modules the table lacks.
+fn upward(
+    g: &BTreeMap<String, BTreeMap<String, String>>,
+    layer: &BTreeMap<String, usize>,
+) -> (Vec<String>, Vec<String>) {
+    let mut up = Vec::new();
+    let mut missing = BTreeSet::new();
+    for (low, edges) in g {
+        for (high, file) in edges {
+            match (layer.get(low), layer.get(high)) {
+                (Some(a), Some(b)) if b > a => {
+                    up.push(format!("{low} ({a}) → {high} ({b}), {file}"));
+                }
+                (Some(_), Some(_)) => {}
+                (a, b) => {
+                    if a.is_none() {
+                        missing.insert(low.clone());
+                    }
+                    if b.is_none() {
+                        missing.insert(high.clone());
+                    }
+                }
+            }
+        }
+    }
+    (up, missing.into_iter().collect())
+}
+
+/// The DAG is the intended one: every top-level module is in DESIGN.md's
+/// layer table, and none imports a module of a higher layer (modules of one
+/// layer may import each other: the cycle test keeps that a DAG).
+#[test]
+fn no_module_imports_a_higher_layer() {
+    let layer = layers();
+    assert!(layer.len() >= 10, "DESIGN.md's layer table: {layer:?}");
+    let g = graph();
+    let (up, mut missing) = upward(&g, &layer);
+    missing.extend(g.keys().filter(|m| !layer.contains_key(*m)).cloned());
+    missing.dedup();
+    assert!(
+        missing.is_empty(),
+        "not in DESIGN.md's layer table: {missing:?}"
+    );
+    assert!(up.is_empty(), "imports up the layer table: {up:#?}");
+}
+
+/// A graph of one edge per module: (module, (imported module, file)).
+fn graph_of(edges: &[(&str, (&str, &str))]) -> BTreeMap<String, BTreeMap<String, String>> {
+    edges
+        .iter()
+        .map(|&(n, (m, f))| (n.to_string(), [(m.to_string(), f.to_string())].into()))
+        .collect()
+}
+
+/// The check flags an import one layer up and a module the table lacks.
+#[test]
+fn the_layer_check_sees_an_upward_import() {
+    let g = graph_of(&[
+        ("gpu", ("sweep", "gpu/kernel.rs")),
+        ("sweep", ("gpu", "sweep/run.rs")),
+        ("extra", ("gpu", "extra.rs")),
+    ]);
+    let layer = layers();
+    let (up, missing) = upward(&g, &layer);
+    assert_eq!(up, ["gpu (3) → sweep (4), gpu/kernel.rs".to_string()]);
+    assert_eq!(missing, ["extra"]);
 }
 
 #[test]
@@ -198,17 +237,6 @@ fn the_scanner_sees_grouped_and_plain_imports() {
     let got = imports("use crate::{model::Params, sweep};\nlet x = crate::rsm::f(); // crate::map");
     let want: BTreeSet<String> = ["model", "rsm", "sweep"].map(String::from).into();
     assert_eq!(got, want);
-    let g: BTreeMap<String, BTreeMap<String, String>> =
-        [("a", [("b", "a.rs")]), ("b", [("a", "b.rs")])]
-            .into_iter()
-            .map(|(n, e)| {
-                (
-                    n.to_string(),
-                    e.into_iter()
-                        .map(|(m, f)| (m.to_string(), f.to_string()))
-                        .collect(),
-                )
-            })
-            .collect();
+    let g = graph_of(&[("a", ("b", "a.rs")), ("b", ("a", "b.rs"))]);
     assert_eq!(cycle(&g), Some(vec!["a".into(), "b".into(), "a".into()]));
 }

@@ -45,6 +45,16 @@ fn members(module: &naga::Module, name: &str) -> (Vec<(String, usize)>, usize) {
     (list, *span as usize)
 }
 
+/// The variants the kernel's checks cover: the general batch's and the
+/// paper sweeps'.
+fn scanned_variants() -> [Variant; 3] {
+    [
+        Variant::general(),
+        variant_of("paper-upshift-bbd.toml"),
+        variant_of("paper-downshift-bbd.toml"),
+    ]
+}
+
 /// The variant a sweep's batch gets: its record, and the constants its runs
 /// do not share.
 fn variant_of(file: &str) -> Variant {
@@ -75,11 +85,7 @@ fn offsets(members: &[Member]) -> Vec<(String, usize)> {
 /// and `Span` are laid out member for member as the host's layouts.
 #[test]
 fn wgsl_layouts_match() {
-    let variants = [
-        Variant::general(),
-        variant_of("paper-upshift-bbd.toml"),
-        variant_of("paper-downshift-bbd.toml"),
-    ];
+    let variants = scanned_variants();
     for (precision, bytes) in [(Precision::F32, 4), (Precision::F64, 8)] {
         for variant in &variants {
             let module = parse(precision, variant);
@@ -181,11 +187,7 @@ fn every_multiply_add_is_fused() {
                  let u = i * 4u + 1u;\n\
                  return (p + c) + (c - -(a * c)) + fma(a, b, c) + f32(u);\n}";
     assert_eq!(unfused_multiply_adds(probe).len(), 2, "{probe}");
-    let variants = [
-        Variant::general(),
-        variant_of("paper-upshift-bbd.toml"),
-        variant_of("paper-downshift-bbd.toml"),
-    ];
+    let variants = scanned_variants();
     for precision in [Precision::F32, Precision::F64] {
         for variant in &variants {
             let left = unfused_multiply_adds(&source(precision, variant));
@@ -339,11 +341,7 @@ fn no_private_array_is_indexed_at_run_time() {
         .map(|(_, f)| dynamic_private_indices(&module, f).len())
         .sum();
     assert_eq!(found, 1, "{probe}");
-    let variants = [
-        Variant::general(),
-        variant_of("paper-upshift-bbd.toml"),
-        variant_of("paper-downshift-bbd.toml"),
-    ];
+    let variants = scanned_variants();
     for precision in [Precision::F32, Precision::F64] {
         for variant in &variants {
             let module = parse(precision, variant);

@@ -219,28 +219,13 @@ fn lockstep_converges_to_reference() {
     );
 }
 
+/// `n` strategies drawn over the seed's Tables 4 and 5 timing ranges (the
+/// paper sweeps' factors), the model's defaults otherwise.
 fn random_points(n: usize, seed: u64) -> Vec<Model> {
-    let mut s = seed;
-    let mut rnd = || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    (0..n)
-        .map(|_| {
-            // The seed's Table 4 and 5 ranges.
-            let p = Params {
-                up_fue2_start: 15.0 + 3.0 * rnd(),
-                up_hyd_start: 12.0 + rnd(),
-                up_pit2_start: 9.0 + 3.0 * rnd(),
-                down_fue2_start: 45.0 + 3.0 * rnd(),
-                down_hyd_start: 39.0 + 3.0 * rnd(),
-                down_pit2_start: 39.0 + 3.0 * rnd(),
-                ..Params::default()
-            };
-            Model::new(p).unwrap()
-        })
+    workprecision::draw(&shipped::paper(), n, seed)
+        .unwrap()
+        .into_iter()
+        .map(|p| Model::new(p).unwrap())
         .collect()
 }
 
