@@ -11,8 +11,10 @@ use clap::{Parser, Subcommand};
 mod args;
 mod bench;
 mod calibrate;
+mod completions;
 mod fit;
 mod keys;
+mod man;
 mod map;
 mod merge;
 mod optimize;
@@ -71,6 +73,10 @@ enum Command {
     Calibrate(calibrate::Args),
     /// Lists every model and schedule key with its default and meaning.
     Keys,
+    /// Prints the completion script for a shell (bash, zsh, fish, …).
+    Completions(completions::Args),
+    /// Prints the manual page (roff): `shiftsweep man > shiftsweep.1`.
+    Man,
 }
 
 impl Cli {
@@ -97,6 +103,11 @@ impl Cli {
                     keys::run();
                     Ok(())
                 }
+                Command::Completions(a) => {
+                    completions::run(a);
+                    Ok(())
+                }
+                Command::Man => man::run(),
             });
         match result {
             Ok(()) => ExitCode::SUCCESS,

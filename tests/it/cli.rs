@@ -160,6 +160,58 @@ fn keys_lists_every_key() {
 
 /// An output path that is a folder is bad input, said once, naming the flag;
 /// nothing is written.
+/// Every command, as the CLI defines them.
+const COMMANDS: [&str; 16] = [
+    "simulate",
+    "sweep",
+    "merge",
+    "slurm",
+    "status",
+    "fit",
+    "optimize",
+    "run",
+    "validate",
+    "bench",
+    "map",
+    "sensitivity",
+    "calibrate",
+    "keys",
+    "completions",
+    "man",
+];
+
+/// The completion scripts and the manual page come from the CLI's own
+/// definition: each names every command (and a flag of one), and an unknown
+/// shell is bad input.
+#[test]
+fn completions_and_man_page_cover_every_command() {
+    for shell in ["bash", "zsh", "fish"] {
+        let o = shiftsweep(&["completions", shell]);
+        assert!(o.status.success(), "{shell}: {}", stderr(&o));
+        let text = String::from_utf8(o.stdout).unwrap();
+        for c in COMMANDS {
+            assert!(text.contains(c), "{shell} completions lack `{c}`");
+        }
+        assert!(
+            text.contains("spec-hash"),
+            "{shell} completions lack sweep's --spec-hash"
+        );
+    }
+    let o = shiftsweep(&["man"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        page.starts_with(".ie") || page.contains(".TH shiftsweep"),
+        "{}",
+        &page[..200.min(page.len())]
+    );
+    for c in COMMANDS {
+        assert!(page.contains(c), "the man page lacks `{c}`");
+    }
+    let o = shiftsweep(&["completions", "tcsh"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
 #[test]
 fn an_output_that_is_a_folder_is_named_once() {
     let dir = tempfile::tempdir().unwrap();
