@@ -214,8 +214,8 @@ enum Switch {
 struct Limits {
     /// The first trial step, and the most a step after a switch may try: the
     /// new regime (a clutch that just locked) may be faster than the old, so
-    /// the controller starts again from below the shaft mode's period
-    /// (≈ 10 ms) rather than from the last regime's step. 1e-4 s.
+    /// the controller starts again from a step well below the drivetrain's
+    /// fastest periods rather than from the last regime's step. 1e-4 s.
     h_restart: f64,
     /// A step shorter than this no longer advances t usefully (t + h moves
     /// by whole ulps of t_end ≈ 2.2e-16·t_end; this is ≈ 45 of them): a run

@@ -158,8 +158,6 @@ fn keys_lists_every_key() {
     }
 }
 
-/// An output path that is a folder is bad input, said once, naming the flag;
-/// nothing is written.
 /// Every command, as the CLI defines them.
 const COMMANDS: [&str; 16] = [
     "simulate",
@@ -180,9 +178,18 @@ const COMMANDS: [&str; 16] = [
     "man",
 ];
 
+/// How a shell's completion script offers the command `c`.
+fn offered(shell: &str, c: &str) -> String {
+    match shell {
+        "bash" => format!("shiftsweep,{c})"),
+        "zsh" => format!("({c})"),
+        _ => format!("__fish_shiftsweep_needs_command\" -f -a \"{c}\""),
+    }
+}
+
 /// The completion scripts and the manual page come from the CLI's own
-/// definition: each names every command (and a flag of one), and an unknown
-/// shell is bad input.
+/// definition: each offers every command in that shell's own form (and a
+/// flag of one), and an unknown shell is bad input.
 #[test]
 fn completions_and_man_page_cover_every_command() {
     for shell in ["bash", "zsh", "fish"] {
@@ -190,7 +197,10 @@ fn completions_and_man_page_cover_every_command() {
         assert!(o.status.success(), "{shell}: {}", stderr(&o));
         let text = String::from_utf8(o.stdout).unwrap();
         for c in COMMANDS {
-            assert!(text.contains(c), "{shell} completions lack `{c}`");
+            assert!(
+                text.contains(&offered(shell, c)),
+                "{shell} completions lack `{c}`"
+            );
         }
         assert!(
             text.contains("spec-hash"),
@@ -201,17 +211,20 @@ fn completions_and_man_page_cover_every_command() {
     assert!(o.status.success(), "{}", stderr(&o));
     let page = String::from_utf8(o.stdout).unwrap();
     assert!(
-        page.starts_with(".ie") || page.contains(".TH shiftsweep"),
+        page.contains(".TH shiftsweep 1"),
         "{}",
         &page[..200.min(page.len())]
     );
     for c in COMMANDS {
-        assert!(page.contains(c), "the man page lacks `{c}`");
+        let entry = format!("shiftsweep\\-{c}(1)");
+        assert!(page.contains(&entry), "the man page lacks `{entry}`");
     }
     let o = shiftsweep(&["completions", "tcsh"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
+/// An output path that is a folder is bad input, said once, naming the flag;
+/// nothing is written.
 #[test]
 fn an_output_that_is_a_folder_is_named_once() {
     let dir = tempfile::tempdir().unwrap();

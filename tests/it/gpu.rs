@@ -239,7 +239,7 @@ fn largest_locals(module: &naga::Module) -> (String, usize) {
 }
 
 /// Registers an NVIDIA thread may use (PTX's limit on every recent GPU, the
-/// H100's included); AMD's and Intel's limits per lane are of the same order.
+/// H100's included).
 const REGISTERS: usize = 255;
 
 /// The 32-bit values an invocation may hold across the step loop, in its
@@ -259,8 +259,9 @@ fn state_budget(module: &naga::Module) -> usize {
             .unwrap_or_else(|| panic!("the kernel has no type {name}"));
         ty.inner.size(module.to_ctx()) as usize
     };
+    // `Regime` is two reals in either precision.
     let real = size("Regime") / 2;
-    let stage = size("Sub") + size("Eval") + size("Controls") + 11 * real;
+    let stage = size("Sub") + size("Eval") + size("Controls") + shiftsweep::model::ix::N * real;
     REGISTERS - stage / 4
 }
 
