@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use shiftsweep::metrics::response_index;
 use shiftsweep::optimize::surrogate::{self, Fitted, Surfaces};
+use shiftsweep::robust::column::Column;
 use shiftsweep::rsm::{ModelChoice, Order, data::Data};
 use shiftsweep::sweep::Coding;
 use shiftsweep::sweep::expr;
@@ -25,7 +25,7 @@ fn surfaces() -> Surfaces {
     .map(|(col, name)| {
         let d = Data::from_csv(&file, &factors, col, false).unwrap();
         Fitted::new(
-            response_index(name).unwrap(),
+            Column::parse(name).unwrap(),
             d,
             ModelChoice::Order(Order::Quadratic),
             None,
@@ -37,7 +37,7 @@ fn surfaces() -> Surfaces {
 
 fn ha() -> Objective {
     let term = |name: &str, scale: f64| Scaled {
-        response: response_index(name).unwrap(),
+        response: Column::parse(name).unwrap(),
         scale,
         weight: 1.0,
     };
@@ -62,7 +62,7 @@ fn optimise(c: &mut Criterion) {
     let plain = ha();
     let mut constrained = ha();
     let factors = ["tha", "thb", "thc"].map(String::from);
-    let resolve = |n: &str| response_index(n).map_err(expr::ResponseError::from);
+    let resolve = |n: &str| Column::parse(n).map_err(expr::ResponseError::from);
     for text in ["thb <= tha - 3.5", "up.engine_speed.overshoot <= 90"] {
         constrained
             .constraints

@@ -541,13 +541,6 @@ impl Outcome {
     pub fn get(&self, name: &str) -> Option<f64> {
         response_index(name).ok().and_then(|i| self.responses[i])
     }
-
-    /// The value in column `k` (a catalogue response, or in a robust
-    /// point's outcome any column of `robust::column`); None where there is
-    /// none.
-    pub fn value(&self, k: usize) -> Option<f64> {
-        self.responses.get(k).copied().flatten()
-    }
 }
 
 /// Accumulates one run's f64 samples into window summaries (the reference

@@ -178,7 +178,7 @@ impl<'a> Residuals<'a> {
                 out.iter()
                     .map(|o| {
                         (o.status == Status::Ok)
-                            .then(|| p.responses.iter().map(|&k| o.value(k)).collect())
+                            .then(|| p.responses.iter().map(|&k| o.responses[k]).collect())
                     })
                     .collect()
             })

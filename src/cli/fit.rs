@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::ValueEnum;
 
 use shiftsweep::report;
-use shiftsweep::robust::column;
+use shiftsweep::robust::column::Column;
 use shiftsweep::rsm::{self, ModelChoice, Order, data::Data};
 
 use super::args::{out_file, print_json, unit_interval, write};
@@ -88,7 +88,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
     }
     let subject = report::fit::Subject {
         response: &args.response,
-        unit: column::index(&args.response).ok().map(column::unit),
+        unit: Column::parse(&args.response).ok().map(Column::unit),
         model: analysis.model_name(args.reduce),
         data: &data,
     };

@@ -11,7 +11,7 @@ use shiftsweep::optimize::strategy::On;
 use shiftsweep::optimize::surrogate::Surfaces;
 use shiftsweep::pipeline;
 use shiftsweep::report;
-use shiftsweep::robust::column;
+use shiftsweep::robust::column::Column;
 use shiftsweep::sweep::SweepPlan;
 
 use super::args::{DeviceArgs, PrecisionArg, at_least, print_json, unit_interval};
@@ -91,15 +91,14 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             let [a, b] = pair.as_slice() else {
                 return usage!("--pareto takes two responses, R1,R2");
             };
-            let mut r = [0; 2];
-            for (slot, name) in r.iter_mut().zip([a, b]) {
-                let i = column::index(name)?;
-                if !plan.outputs().contains(&i) {
+            let column = |name: &str| -> Result<Column, Failure> {
+                let c = Column::parse(name)?;
+                if !plan.outputs().contains(&c) {
                     return usage!("--pareto: `{name}` is not among {spec}'s responses");
                 }
-                *slot = i;
-            }
-            Some(r)
+                Ok(c)
+            };
+            Some([column(a)?, column(b)?])
         }
         None => None,
     };

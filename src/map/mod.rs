@@ -9,14 +9,13 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::metrics::{Outcome, Precision, Status};
 use crate::model::key_unit;
 use crate::optimize::simulator;
 use crate::optimize::surrogate::Surfaces;
 use crate::report::plot::{self, Axes, Mark, PlotError};
 use crate::report::short;
 use crate::results::{AtomicFile, fmt_float};
-use crate::robust::column;
+use crate::robust::column::{Column, Values};
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
 use lattice::{Field, Lattice, partial};
@@ -159,6 +158,26 @@ pub fn surface_slice(plan: &SweepPlan, surfaces: &Surfaces, axes: [usize; 2], at
     }
 }
 
+/// Grid point `i` of a map's fields, as an objective reads it: the value of
+/// each output there (empty where its run failed, which the cost treats as
+/// no value).
+struct GridPoint<'a> {
+    outputs: &'a [Column],
+    fields: &'a [Field],
+    i: usize,
+}
+
+impl Values for GridPoint<'_> {
+    fn usable(&self) -> bool {
+        true
+    }
+
+    fn value(&self, c: Column) -> Option<f64> {
+        let k = self.outputs.iter().position(|&o| o == c)?;
+        self.fields[k][self.i]
+    }
+}
+
 /// The grid point that minimises an objective among the ok runs that meet
 /// its constraints: its level indices and the objective's value.
 pub fn grid_optimum(
@@ -167,19 +186,15 @@ pub fn grid_optimum(
     fields: &[Field],
     objective: &Objective,
 ) -> Option<(Vec<usize>, f64)> {
-    // One outcome, refilled at every point (the failed runs' fields are
-    // empty, which the cost treats as no value).
-    let mut outcome = Outcome {
-        status: Status::Ok,
-        responses: vec![None; column::count()],
-        precision: Precision::F64,
-    };
+    let outputs = plan.outputs();
     let mut best: Option<(usize, f64)> = None;
     let mut m = vec![0; lattice.dims()];
     for i in 0..lattice.len() {
-        for (&r, f) in plan.outputs().iter().zip(fields) {
-            outcome.responses[r] = f[i];
-        }
+        let outcome = GridPoint {
+            outputs: &outputs,
+            fields,
+            i,
+        };
         lattice.unflatten(i, &mut m);
         let x: Vec<f64> = m
             .iter()
@@ -225,8 +240,8 @@ pub fn factor_label(plan: &SweepPlan, k: usize) -> String {
 }
 
 /// `up.engine_speed.overshoot, rad/s`
-pub fn response_label(r: usize) -> String {
-    format!("{}, {}", column::name(r), column::unit(r))
+pub fn response_label(r: Column) -> String {
+    format!("{}, {}", r.name(), r.unit())
 }
 
 /// The fixed factors of a slice, `thc = 10.5`, for titles.
@@ -240,12 +255,12 @@ fn fixed_text(plan: &SweepPlan, s: &Slice) -> String {
 }
 
 /// The file stem of a map: `map-tha-thb-up.engine_speed.overshoot`.
-pub fn stem(kind: &str, plan: &SweepPlan, s: &Slice, r: usize) -> String {
+pub fn stem(kind: &str, plan: &SweepPlan, s: &Slice, r: Column) -> String {
     format!(
         "{kind}-{}-{}-{}",
         plan.factors[s.axes[0]].name,
         plan.factors[s.axes[1]].name,
-        column::name(r)
+        r.name()
     )
 }
 
@@ -311,7 +326,7 @@ pub fn write_slice(
         let path = dir.join(format!("{}.png", stem("map", plan, s, r)));
         plot::heatmap(
             &path,
-            &axes(format!("{} ({what}){fixed}", column::name(r))),
+            &axes(format!("{} ({what}){fixed}", r.name())),
             &s.values[ri],
             &response_label(r),
             &marks,
@@ -322,10 +337,7 @@ pub fn write_slice(
             let factor_names = plan.factor_names();
             plot::categories(
                 &path,
-                &axes(format!(
-                    "most influential factor on {}{fixed}",
-                    column::name(r)
-                )),
+                &axes(format!("most influential factor on {}{fixed}", r.name())),
                 &local.influential,
                 &factor_names,
                 "largest |∂y/∂x|·range/2",
@@ -357,12 +369,12 @@ pub fn slice_csv(plan: &SweepPlan, s: &Slice) -> String {
         .filter(|k| !s.axes.contains(k))
         .collect();
     head.extend(others.iter().map(|&k| plan.factors[k].name.clone()));
-    head.extend(plan.outputs().iter().map(|&r| column::name(r)));
+    head.extend(plan.outputs().iter().map(|&r| r.name()));
     for (&r, _) in plan.outputs().iter().zip(&s.local) {
         for f in &plan.factors {
-            head.push(format!("d({})/d({})", column::name(r), f.name));
+            head.push(format!("d({})/d({})", r.name(), f.name));
         }
-        head.push(format!("influential({})", column::name(r)));
+        head.push(format!("influential({})", r.name()));
     }
     let mut out = head.join(",");
     out.push('\n');

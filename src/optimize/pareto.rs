@@ -6,6 +6,7 @@
 
 use super::Solution;
 use super::surrogate::{self, NoSurface, Surfaces};
+use crate::robust::column::Column;
 use crate::sweep::Coding;
 use crate::sweep::expr::Inequality;
 use crate::sweep::objective::{Goal, Objective, Scaled};
@@ -18,7 +19,7 @@ pub struct Point {
     pub solution: Solution,
 }
 
-fn single(response: usize, scale: f64, constraints: Vec<Inequality>) -> Objective {
+fn single(response: Column, scale: f64, constraints: Vec<Inequality>) -> Objective {
     Objective {
         name: String::new(),
         goal: Goal::Minimize(vec![Scaled {
@@ -33,7 +34,7 @@ fn single(response: usize, scale: f64, constraints: Vec<Inequality>) -> Objectiv
 /// `points` ≥ 2 points of the front of (r₁, r₂), from the r₂ anchor to the
 /// r₁ anchor; `Err` names a response without a surface.
 pub fn front(
-    r: [usize; 2],
+    r: [Column; 2],
     constraints: &[Inequality],
     bounds: &[Coding],
     surfaces: &Surfaces,
@@ -43,12 +44,12 @@ pub fn front(
     // Scale each response by its magnitude at the box centre so the solver's
     // tolerances mean the same for both.
     let centre: Vec<f64> = bounds.iter().map(Coding::mid).collect();
-    let scale = |k: usize| -> Result<f64, NoSurface> {
+    let scale = |k: Column| -> Result<f64, NoSurface> {
         let s = surfaces.get(k).ok_or(NoSurface(k))?;
         Ok(s.predict(&centre).abs().max(1e-12))
     };
     let (s1, s2) = (scale(r[0])?, scale(r[1])?);
-    let value_at = |k: usize, x: &[f64]| surfaces.get(k).expect("checked").predict(x);
+    let value_at = |k: Column, x: &[f64]| surfaces.get(k).expect("checked").predict(x);
     let anchor1 = surrogate::optimize(&single(r[0], s1, constraints.to_vec()), bounds, surfaces)?;
     let anchor2 = surrogate::optimize(&single(r[1], s2, constraints.to_vec()), bounds, surfaces)?;
     let (Solution::Optimum(a1), Solution::Optimum(a2)) = (&anchor1, &anchor2) else {

@@ -5,11 +5,11 @@
 use super::FEASIBILITY;
 use super::pattern::{self, Found, Settings};
 use crate::backend::{Backend, DeviceError};
-use crate::metrics::{Outcome, Record, Status};
+use crate::metrics::{Outcome, Record};
 use crate::model::Model;
-use crate::robust::column;
+use crate::robust::column::Values;
 use crate::robust::draws::Robust;
-use crate::robust::summary;
+use crate::robust::summary::{self, Simulated};
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
 
@@ -34,23 +34,24 @@ impl<'a> Simulator<'a> {
 
     /// Runs every point as one batch; `None` where the point's parameter set
     /// is invalid (MODEL.md §1), which no run can represent. A robust
-    /// point's outcome holds its [`crate::robust::column`] values (ok_fraction,
-    /// statistics), computed as from its samples file.
-    pub fn outcomes(&self, points: &[Vec<f64>]) -> Result<Vec<Option<Outcome>>, DeviceError> {
+    /// point is its summary (ok_fraction, statistics), computed as from its
+    /// samples file.
+    pub fn outcomes(&self, points: &[Vec<f64>]) -> Result<Vec<Option<Simulated>>, DeviceError> {
         let Some(robust) = self.draws else {
-            return self.runs(points);
+            let runs = self.runs(points)?;
+            return Ok(runs.into_iter().map(|o| o.map(Simulated::Run)).collect());
         };
         let all: Vec<usize> = (0..robust.samples).collect();
         Ok(self
             .samples(points)?
             .into_iter()
             .map(|draws| {
-                Some(summary::of_draws(
+                Some(Simulated::Point(summary::of_draws(
                     &draws?,
                     &all,
                     &self.plan.responses,
                     robust,
-                ))
+                )))
             })
             .collect())
     }
@@ -136,16 +137,11 @@ impl<'a> Simulator<'a> {
     }
 }
 
-/// The objective's cost of one run, constraints aside: `None` unless the
-/// run is `ok` and every response it uses exists. A robust point (its
-/// outcome holds `ok_fraction`) needs only the values: its statistics are
-/// over its ok draws, and its failures are the constraints' business
-/// (`ok_fraction >= 0.99`).
-pub fn unconstrained_cost(objective: &Objective, o: &Outcome) -> Option<f64> {
-    let per_point = o.value(column::ok_fraction()).is_some();
-    if (o.status != Status::Ok && !per_point)
-        || objective.responses().iter().any(|&k| o.value(k).is_none())
-    {
+/// The objective's cost of one run or point, constraints aside: `None`
+/// unless its values are [usable](Values::usable) and every column the
+/// objective uses has one.
+pub fn unconstrained_cost(objective: &Objective, o: &impl Values) -> Option<f64> {
+    if !o.usable() || objective.responses().iter().any(|&k| o.value(k).is_none()) {
         return None;
     }
     Some(objective.cost(&|k| o.value(k).expect("checked")))
@@ -153,19 +149,19 @@ pub fn unconstrained_cost(objective: &Objective, o: &Outcome) -> Option<f64> {
 
 /// Whether a run meets every response constraint (within FEASIBILITY
 /// relative to the bound); linear ones hold by construction of the point.
-pub fn feasible(objective: &Objective, x: &[f64], o: &Outcome) -> bool {
+pub fn feasible(objective: &Objective, x: &[f64], o: &impl Values) -> bool {
     objective
         .constraints
         .iter()
         .filter(|c| !c.is_linear())
         .all(|c| {
-            let r = |k: usize| o.value(k).unwrap_or(f64::NAN);
+            let r = |k| o.value(k).unwrap_or(f64::NAN);
             // NaN (a missing response) fails the comparison: infeasible.
             c.excess(x, &r) <= FEASIBILITY * c.bound.abs().max(1.0)
         })
 }
 
 /// The cost the search sees: the unconstrained cost of a feasible run.
-pub fn cost(objective: &Objective, x: &[f64], o: &Outcome) -> Option<f64> {
+pub fn cost(objective: &Objective, x: &[f64], o: &impl Values) -> Option<f64> {
     unconstrained_cost(objective, o).filter(|_| feasible(objective, x, o))
 }

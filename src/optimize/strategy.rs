@@ -4,7 +4,8 @@
 use super::Optimum;
 use super::pattern::Found;
 use super::simulator;
-use crate::metrics::Outcome;
+use crate::robust::column::{Column, Values};
+use crate::robust::summary::Simulated;
 use crate::sweep::objective::Objective;
 
 /// Where an optimum was sought.
@@ -44,11 +45,11 @@ pub struct Strategy {
     pub search: Search,
     /// Actual units, factor order.
     pub x: Vec<f64>,
-    /// Every surface's prediction at `x` (catalogue index, value).
-    pub predicted: Vec<(usize, f64)>,
+    /// Every surface's prediction at `x`.
+    pub predicted: Vec<(Column, f64)>,
     /// The objective's value on the surfaces and in the simulation at `x`.
     pub predicted_value: Option<f64>,
-    pub simulated: Option<Outcome>,
+    pub simulated: Option<Simulated>,
     pub simulated_value: Option<f64>,
     /// Whether the simulation meets the objective's response constraints.
     pub simulated_feasible: Option<bool>,
@@ -89,14 +90,14 @@ impl Strategy {
         }
     }
 
-    pub fn predicted(&self, response: usize) -> Option<f64> {
+    pub fn predicted(&self, response: Column) -> Option<f64> {
         self.predicted
             .iter()
             .find(|(r, _)| *r == response)
             .map(|(_, v)| *v)
     }
 
-    pub fn simulated(&self, response: usize) -> Option<f64> {
+    pub fn simulated(&self, response: Column) -> Option<f64> {
         self.simulated.as_ref().and_then(|o| o.value(response))
     }
 

@@ -4,6 +4,7 @@
 //! interior-point minimiser.
 
 use super::{Boxed, Problem, Solution, minimize};
+use crate::robust::column::Column;
 use crate::rsm::fit::{Fit, FitError};
 use crate::rsm::{Analysis, ModelChoice, analyse, data::Data};
 use crate::sweep::Coding;
@@ -36,15 +37,14 @@ impl Surface {
 /// A response's data and its fitted, analysed surface (or why it has none).
 #[derive(Debug)]
 pub struct Fitted {
-    /// Catalogue index.
-    pub response: usize,
+    pub response: Column,
     pub data: Data,
     pub analysis: Result<Analysis, FitError>,
 }
 
 impl Fitted {
     /// Fits `data` with `model` (reduced at `reduce` when given).
-    pub fn new(response: usize, data: Data, model: ModelChoice, reduce: Option<f64>) -> Fitted {
+    pub fn new(response: Column, data: Data, model: ModelChoice, reduce: Option<f64>) -> Fitted {
         let analysis = analyse(&data, model, reduce);
         Fitted {
             response,
@@ -66,9 +66,9 @@ impl Fitted {
     }
 }
 
-/// The surfaces of a sweep's responses, by catalogue index.
+/// The surfaces of a sweep's responses, by column.
 #[derive(Clone, Debug, Default)]
-pub struct Surfaces(pub Vec<(usize, Surface)>);
+pub struct Surfaces(pub Vec<(Column, Surface)>);
 
 impl Surfaces {
     pub fn of(fits: &[Fitted]) -> Surfaces {
@@ -79,12 +79,12 @@ impl Surfaces {
         )
     }
 
-    pub fn get(&self, response: usize) -> Option<&Surface> {
+    pub fn get(&self, response: Column) -> Option<&Surface> {
         self.0.iter().find(|(r, _)| *r == response).map(|(_, s)| s)
     }
 
-    /// Every surface's prediction at `x`, by catalogue index.
-    pub fn predict_all(&self, x: &[f64]) -> Vec<(usize, f64)> {
+    /// Every surface's prediction at `x`, by column.
+    pub fn predict_all(&self, x: &[f64]) -> Vec<(Column, f64)> {
         self.0.iter().map(|(r, s)| (*r, s.predict(x))).collect()
     }
 }
@@ -95,10 +95,10 @@ pub fn starts(factors: usize) -> usize {
     1 + 4 * (1 << factors.min(6))
 }
 
-/// A response an objective needs that has no fitted surface (catalogue index).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)", crate::robust::column::name(self.0))]
-pub struct NoSurface(pub usize);
+/// A response an objective needs that has no fitted surface.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)", self.0.name())]
+pub struct NoSurface(pub Column);
 
 /// Minimises `objective` on `surfaces` over the box `bounds`; `Err` names the
 /// first response without a surface.
@@ -111,7 +111,7 @@ pub fn optimize(
     if let Some(&missing) = used.iter().find(|&&r| surfaces.get(r).is_none()) {
         return Err(NoSurface(missing));
     }
-    let predict = |x: &[f64], k: usize| surfaces.get(k).expect("checked").predict(x);
+    let predict = |x: &[f64], k: Column| surfaces.get(k).expect("checked").predict(x);
     let f = |x: &[f64]| objective.cost(&|k| predict(x, k));
     let linear = super::Linear::of(objective);
     // Response constraints in their own units can be 10⁵ times the

@@ -14,7 +14,6 @@ use crate::backend::{Backend, DeviceError};
 use crate::integrate::{self, Method};
 use crate::map::lattice::{Lattice, LatticeError};
 use crate::map::{self, MapError};
-use crate::metrics::Outcome;
 use crate::model::Model;
 use crate::optimize::Solution;
 use crate::optimize::pareto;
@@ -26,8 +25,9 @@ use crate::report;
 use crate::report::figures::{self, Recording};
 use crate::report::plot::PlotError;
 use crate::results::{self, AtomicFile, Table, TableError};
-use crate::robust::column;
+use crate::robust::column::Column;
 use crate::robust::draws::RobustError;
+use crate::robust::summary::Simulated;
 use crate::rsm::data::{Data, DataError};
 use crate::sweep::objective::Objective;
 use crate::sweep::plan::PlanError;
@@ -45,7 +45,7 @@ pub fn fit_all(plan: &SweepPlan, data: &Path) -> Result<Vec<Fitted>, DataError> 
     plan.outputs()
         .into_iter()
         .map(|r| {
-            let d = Data::from_csv(data, &names, &column::name(r), every_point)?;
+            let d = Data::from_csv(data, &names, &r.name(), every_point)?;
             Ok(Fitted::new(r, d, plan.fit.model, plan.fit.reduce))
         })
         .collect()
@@ -59,7 +59,7 @@ fn assess(
     x: Vec<f64>,
     objective: Option<&Objective>,
     surfaces: &Surfaces,
-    outcome: Option<Outcome>,
+    outcome: Option<Simulated>,
 ) -> Strategy {
     let mut s = Strategy {
         name: name.to_string(),
@@ -161,7 +161,7 @@ pub fn baseline(
 /// objective's constraints, if any), every point simulated in one batch.
 pub fn pareto(
     plan: &SweepPlan,
-    r: [usize; 2],
+    r: [Column; 2],
     constraints: &[crate::sweep::expr::Inequality],
     surfaces: &Surfaces,
     sim: &Simulator,

@@ -25,12 +25,13 @@ use crate::optimize::simulator::{self, Simulator};
 use crate::optimize::strategy::{On, Strategy};
 use crate::optimize::{pattern, surrogate::Surfaces};
 use crate::report::plot;
-use crate::robust::column::{self, Column};
+use crate::robust::column::{Column, Values};
 use crate::robust::compare::{
     BOOTSTRAP_SEED, Checked, Comparison, FRESH, OptimumKind, RESAMPLES, Study,
 };
 use crate::robust::draws::Robust;
-use crate::robust::{stats, summary};
+use crate::robust::stats;
+use crate::robust::summary::{self, PointSummary};
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::Objective;
 use crate::sweep::run::{self as sweep_run};
@@ -151,12 +152,12 @@ fn nominal_optima<'a>(
 
 /// The columns an objective's comparison shows: `ok_fraction` first
 /// (whether or not the objective names it), then every other one it uses.
-fn used_columns(o: &Objective) -> Vec<usize> {
-    let mut used = vec![column::ok_fraction()];
+fn used_columns(o: &Objective) -> Vec<Column> {
+    let mut used = vec![Column::OkFraction];
     used.extend(
         o.responses()
             .into_iter()
-            .filter(|&k| k != column::ok_fraction()),
+            .filter(|&k| k != Column::OkFraction),
     );
     used
 }
@@ -186,19 +187,19 @@ struct Judge<'a> {
     plan: &'a SweepPlan,
     fresh: &'a Robust,
     objective: &'a Objective,
-    used: Vec<usize>,
+    used: Vec<Column>,
     bootstrap: &'a Bootstrap,
 }
 
 /// A strategy judged, with its statistics over every bootstrap resample.
 struct Judged {
     checked: Checked,
-    resampled: Vec<Outcome>,
+    resampled: Vec<PointSummary>,
 }
 
 impl Judge<'_> {
     /// The objective's value without its constraints' penalties.
-    fn value(&self, p: &Outcome) -> Option<f64> {
+    fn value(&self, p: &PointSummary) -> Option<f64> {
         simulator::unconstrained_cost(self.objective, p).map(|c| self.objective.value(c))
     }
 
@@ -209,12 +210,12 @@ impl Judge<'_> {
         let draws = draws.unwrap_or_default();
         let of = |idx: &[usize]| summary::of_draws(&draws, idx, &self.plan.responses, self.fresh);
         let point = (!draws.is_empty()).then(|| of(&self.bootstrap.all));
-        let resampled: Vec<Outcome> = if draws.is_empty() {
+        let resampled: Vec<PointSummary> = if draws.is_empty() {
             Vec::new()
         } else {
             self.bootstrap.resamples.iter().map(|idx| of(idx)).collect()
         };
-        let se = |f: &dyn Fn(&Outcome) -> Option<f64>| {
+        let se = |f: &dyn Fn(&PointSummary) -> Option<f64>| {
             let v: Vec<f64> = resampled.iter().map(|b| f(b).unwrap_or(f64::NAN)).collect();
             spread(&v)
         };
@@ -247,7 +248,7 @@ impl Judge<'_> {
     /// Nominal minus robust, with the paired bootstrap SE: the objective's
     /// value and every used column.
     fn compare(&self, nominal: Judged, robust: Judged) -> Comparison {
-        let paired = |f: &dyn Fn(&Outcome) -> Option<f64>| -> Option<(f64, f64)> {
+        let paired = |f: &dyn Fn(&PointSummary) -> Option<f64>| -> Option<(f64, f64)> {
             let d = f(nominal.checked.point.as_ref()?)? - f(robust.checked.point.as_ref()?)?;
             let diffs: Vec<f64> = nominal
                 .resampled
@@ -285,9 +286,9 @@ fn pictures(
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let mut files = Vec::new();
     for c in comparisons {
-        let mut responses: Vec<usize> = Vec::new();
+        let mut responses: Vec<Column> = Vec::new();
         for (k, ..) in &c.robust.columns {
-            if let Some(r) = Column::of(*k).response()
+            if let Some(r) = k.response().map(Column::Response)
                 && !responses.contains(&r)
             {
                 responses.push(r);
@@ -301,17 +302,17 @@ fn pictures(
                     .filter_map(|o| o.value(r))
                     .collect()
             };
-            let path = dir.join(format!("ecdf-{}-{}.png", c.objective, column::name(r)));
+            let path = dir.join(format!("ecdf-{}-{}.png", c.objective, r.name()));
             plot::ecdf(
                 &path,
                 &format!(
                     "{} {}: {} under {} fresh draws",
                     plan.name,
                     c.objective,
-                    column::name(r),
+                    r.name(),
                     c.robust.draws.len()
                 ),
-                &format!("{} ({})", column::name(r), column::unit(r)),
+                &format!("{} ({})", r.name(), r.unit()),
                 &[
                     ("nominal optimum".to_string(), of(&c.nominal)),
                     ("robust optimum".to_string(), of(&c.robust)),

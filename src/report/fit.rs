@@ -5,7 +5,6 @@
 use serde_json::{Map, Value, json};
 
 use crate::optimize::surrogate::Fitted;
-use crate::robust::column;
 use crate::rsm::Analysis;
 use crate::rsm::anova::Source;
 use crate::rsm::data::Data;
@@ -317,7 +316,7 @@ pub fn surface_csv(a: &Analysis) -> String {
 fn subject<'a>(name: &'a str, f: &'a Fitted, model: String) -> Subject<'a> {
     Subject {
         response: name,
-        unit: Some(column::unit(f.response)),
+        unit: Some(f.response.unit()),
         model,
         data: &f.data,
     }
@@ -328,7 +327,7 @@ pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
     let entries: Vec<Value> = fits
         .iter()
         .map(|f| {
-            let name = &column::name(f.response);
+            let name = &f.response.name();
             match &f.analysis {
                 Ok(a) => json(a, &subject(name, f, a.model_name(plan.fit.reduce))),
                 Err(e) => json!({ "response": name, "error": e.to_string() }),
@@ -344,7 +343,7 @@ pub fn fits_json(plan: &SweepPlan, fits: &[Fitted]) -> String {
 pub fn anova_md(plan: &SweepPlan, fits: &[Fitted]) -> String {
     let mut out = format!("# {}: response surfaces\n", plan.name);
     for f in fits {
-        let name = &column::name(f.response);
+        let name = &f.response.name();
         out.push_str(&format!("\n## {name}\n\n"));
         match &f.analysis {
             Ok(a) => {

@@ -10,7 +10,7 @@ use crate::optimize::Solution;
 use crate::optimize::pareto::Point;
 use crate::optimize::strategy::{On, Search, Strategy};
 use crate::optimize::surrogate::Fitted;
-use crate::robust::column;
+use crate::robust::column::Column;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::{Goal, Objective};
 use crate::sweep::run::Summary;
@@ -27,8 +27,8 @@ fn csv_opt(x: Option<f64>) -> String {
     x.map(fmt_float).unwrap_or_default()
 }
 
-fn unit(r: usize) -> String {
-    column::unit(r)
+fn unit(r: Column) -> String {
+    r.unit()
 }
 
 /// `y − ŷ` and `100·(y − ŷ)/|ŷ|`: how far the simulation is from the surface.
@@ -51,7 +51,7 @@ pub fn describe(o: &Objective) -> String {
                     } else {
                         format!("{}·", t.weight)
                     };
-                    format!("{w}{}/{}", column::name(t.response), t.scale)
+                    format!("{w}{}/{}", t.response.name(), t.scale)
                 })
                 .collect::<Vec<_>>()
                 .join(" + ")
@@ -59,7 +59,7 @@ pub fn describe(o: &Objective) -> String {
         Goal::Desirability(t) => format!(
             "maximize the desirability of {}",
             t.iter()
-                .map(|t| column::name(t.response))
+                .map(|t| t.response.name())
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
@@ -100,13 +100,13 @@ fn search_line(s: &Strategy) -> String {
 fn sim_status(s: &Strategy) -> &'static str {
     s.simulated
         .as_ref()
-        .map(|o| o.status.name())
+        .map(|o| o.status().name())
         .unwrap_or("invalid_parameters")
 }
 
 /// The `optimize` report: optimum, search, and per response the surface's
 /// prediction, the simulation and the gap.
-pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) -> String {
+pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[Column]) -> String {
     let on = s.on.map(|o| o.name()).unwrap_or("—");
     let mut out = format!(
         "Objective: {} ({})\nOn: {on}\nStatus: {}\nSearch: {}\n",
@@ -133,11 +133,7 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
             ""
         }
     ));
-    let w = responses
-        .iter()
-        .map(|&r| column::name(r).len())
-        .max()
-        .unwrap_or(8);
+    let w = responses.iter().map(|&r| r.name().len()).max().unwrap_or(8);
     out.push_str(&format!(
         "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  unit\n",
         "response", "surface", "simulated", "gap", "gap %"
@@ -147,7 +143,7 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
         let (g, gp) = gap(p, y);
         out.push_str(&format!(
             "{:<w$}  {:>12}  {:>12}  {:>12}  {:>8}  {}\n",
-            column::name(r),
+            r.name(),
             opt(p, six),
             opt(y, six),
             opt(g, six),
@@ -158,16 +154,16 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) 
     out
 }
 
-fn by_name(pairs: impl Iterator<Item = (usize, Option<f64>)>) -> Value {
+fn by_name(pairs: impl Iterator<Item = (Column, Option<f64>)>) -> Value {
     Value::Object(
         pairs
-            .map(|(r, v)| (column::name(r), json!(v)))
+            .map(|(r, v)| (r.name(), json!(v)))
             .collect::<Map<_, _>>(),
     )
 }
 
 /// The `optimize --json` object.
-pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[usize]) -> Value {
+pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[Column]) -> Value {
     let x: Map<String, Value> = plan
         .factor_names()
         .into_iter()
@@ -216,7 +212,7 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
         plan.factor_names().join(","),
         plan.outputs()
             .iter()
-            .map(|&r| column::name(r))
+            .map(|&r| r.name())
             .collect::<Vec<_>>()
             .join(",")
     );
@@ -227,7 +223,7 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
                 "surface",
                 s.status().name(),
                 s.predicted_value,
-                &(|r| s.predicted(r)) as &dyn Fn(usize) -> Option<f64>,
+                &(|r| s.predicted(r)) as &dyn Fn(Column) -> Option<f64>,
             ),
             ("simulation", sim_status(s), s.simulated_value, &|r| {
                 s.simulated(r)
@@ -256,13 +252,13 @@ pub fn row(cells: &[String]) -> String {
 fn comparison(
     plan: &SweepPlan,
     strategies: &[Strategy],
-    get: &dyn Fn(&Strategy, usize) -> Option<f64>,
+    get: &dyn Fn(&Strategy, Column) -> Option<f64>,
 ) -> String {
     let mut head = vec!["strategy".to_string()];
     head.extend(
         plan.outputs()
             .iter()
-            .map(|&r| format!("{} ({})", column::name(r), unit(r))),
+            .map(|&r| format!("{} ({})", r.name(), unit(r))),
     );
     let mut out = row(&head);
     out.push_str(&row(&vec!["---".to_string(); head.len()]));
@@ -317,7 +313,7 @@ pub fn markdown(
     let failed: Vec<String> = fits
         .iter()
         .filter(|f| f.surface().is_none())
-        .map(|f| column::name(f.response))
+        .map(|f| f.response.name())
         .collect();
     if !failed.is_empty() {
         out.push_str(&format!(
@@ -398,7 +394,7 @@ pub fn markdown(
             let (g, gp) = gap(p, y);
             out.push_str(&row(&[
                 s.name.clone(),
-                column::name(r),
+                r.name(),
                 opt(p, six),
                 opt(y, six),
                 opt(g, six),
@@ -412,8 +408,12 @@ pub fn markdown(
 
 /// The Pareto CSV: point, epsilon, status, factors, both responses on the
 /// surfaces and simulated.
-pub fn pareto_csv(plan: &SweepPlan, r: [usize; 2], points: &[(Point, Option<Strategy>)]) -> String {
-    let (a, b) = (&column::name(r[0]), &column::name(r[1]));
+pub fn pareto_csv(
+    plan: &SweepPlan,
+    r: [Column; 2],
+    points: &[(Point, Option<Strategy>)],
+) -> String {
+    let (a, b) = (&r[0].name(), &r[1].name());
     let mut out = format!(
         "point,epsilon,status,{},{a},{b},simulated_status,simulated.{a},simulated.{b}\n",
         plan.factor_names().join(",")

@@ -7,7 +7,6 @@ use std::fmt::Write;
 use super::optimum::row;
 use super::sig;
 use crate::results::csv::fmt_float;
-use crate::robust::column;
 use crate::robust::compare::{Checked, RESAMPLES, Study};
 use crate::sweep::SweepPlan;
 
@@ -52,7 +51,7 @@ pub fn csv(plan: &SweepPlan, study: &Study) -> String {
                     "{},{},{},{},{}",
                     c.objective,
                     s.kind.name(),
-                    column::name(k),
+                    k.name(),
                     full(v),
                     full(e)
                 );
@@ -66,7 +65,7 @@ pub fn csv(plan: &SweepPlan, study: &Study) -> String {
                 out,
                 "{},saving,{},{},{}",
                 c.objective,
-                column::name(k),
+                k.name(),
                 full(v),
                 full(e)
             );
@@ -119,7 +118,7 @@ pub fn markdown(plan: &SweepPlan, study: &Study) -> String {
         let mut head = vec!["strategy".to_string()];
         head.extend(plan.factor_names());
         head.extend(["value".into(), "feasible".into()]);
-        head.extend(c.robust.columns.iter().map(|&(k, ..)| column::name(k)));
+        head.extend(c.robust.columns.iter().map(|&(k, ..)| k.name()));
         out.push_str(&row(&head));
         out.push_str(&row(&vec!["---".to_string(); head.len()]));
         out.push_str(&row(&strategy_row(plan, &c.nominal)));

@@ -6,7 +6,6 @@
 use serde_json::{Map, Value, json};
 
 use super::{fmt_float, sig};
-use crate::robust::column;
 use crate::sensitivity::Indices;
 use crate::sensitivity::study::ResponseIndices;
 use crate::sweep::SweepPlan;
@@ -32,7 +31,7 @@ pub fn json(plan: &SweepPlan, results: &[ResponseIndices]) -> Value {
                 .map_or(Value::Null, |s| indices_json(Some(s)));
             factors.insert(f.name.clone(), v);
         }
-        out.insert(column::name(r.response), Value::Object(factors));
+        out.insert(r.response.name(), Value::Object(factors));
     }
     Value::Object(out)
 }
@@ -55,7 +54,7 @@ pub fn table(plan: &SweepPlan, samples: usize, results: &[ResponseIndices]) -> S
     for r in results {
         out.push_str(&format!(
             "{} ({} of {samples} samples complete)\n",
-            column::name(r.response),
+            r.response.name(),
             r.complete
         ));
         out.push_str(&format!(
@@ -92,7 +91,7 @@ pub fn csv(plan: &SweepPlan, results: &[ResponseIndices]) -> String {
                 });
                 out.push_str(&format!(
                     "{},{},{source},{},{}\n",
-                    column::name(r.response),
+                    r.response.name(),
                     f.name,
                     cells.join(","),
                     r.complete

@@ -2,7 +2,7 @@
 //! one row per run in plan order, floats in shortest round-trip form, empty
 //! cells for responses that did not occur.
 
-use crate::metrics::{Outcome, response_names};
+use crate::metrics::{Outcome, Precision, Status, response_names};
 
 /// A float in shortest round-trip form (Rust's `{:?}`), for CSV and tables.
 pub fn fmt_float(x: f64) -> String {
@@ -21,13 +21,14 @@ pub fn header(factors: &[String], responses: &[usize]) -> String {
 
 /// One row (with its newline): the run, the whole-number cells `ids` (a
 /// robust run's point and sample), the factor values `point`, the status and
-/// the outcome's values in the columns `responses`.
+/// the `values` (empty where None) in `precision`'s shortest form.
 pub fn row(
     run: usize,
     ids: &[usize],
     point: &[f64],
-    outcome: &Outcome,
-    responses: &[usize],
+    status: Status,
+    values: &[Option<f64>],
+    precision: Precision,
 ) -> String {
     let mut line = run.to_string();
     for id in ids {
@@ -39,15 +40,28 @@ pub fn row(
         line.push_str(&fmt_float(x));
     }
     line.push(',');
-    line.push_str(outcome.status.name());
-    for &i in responses {
+    line.push_str(status.name());
+    for v in values {
         line.push(',');
-        if let Some(v) = outcome.value(i) {
-            line.push_str(&outcome.precision.format(v));
+        if let Some(v) = v {
+            line.push_str(&precision.format(*v));
         }
     }
     line.push('\n');
     line
+}
+
+/// A run's row: [`row`] with its status and its `responses` (catalogue
+/// indices) in its precision.
+pub fn run_row(
+    run: usize,
+    ids: &[usize],
+    point: &[f64],
+    outcome: &Outcome,
+    responses: &[usize],
+) -> String {
+    let values: Vec<Option<f64>> = responses.iter().map(|&r| outcome.responses[r]).collect();
+    row(run, ids, point, outcome.status, &values, outcome.precision)
 }
 
 /// The run index a row starts with.

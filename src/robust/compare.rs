@@ -5,6 +5,8 @@
 
 use std::path::PathBuf;
 
+use super::column::Column;
+use super::summary::PointSummary;
 use crate::metrics::Outcome;
 
 /// Fresh draws per sweep draw.
@@ -38,14 +40,14 @@ impl OptimumKind {
 pub struct Checked {
     pub kind: OptimumKind,
     pub x: Vec<f64>,
-    /// The point's column values over the fresh draws (None where a draw's
+    /// The point's summary over the fresh draws (None where a draw's
     /// parameter set is invalid there).
-    pub point: Option<Outcome>,
+    pub point: Option<PointSummary>,
     /// The objective's value there and its bootstrap standard error.
     pub value: Option<(f64, f64)>,
     /// `ok_fraction`, then every other column the objective uses: (column,
     /// value, bootstrap SE).
-    pub columns: Vec<(usize, Option<f64>, Option<f64>)>,
+    pub columns: Vec<(Column, Option<f64>, Option<f64>)>,
     /// Whether the point meets the objective's constraints.
     pub feasible: Option<bool>,
     /// The fresh draws' raw outcomes (for the pictures).
@@ -61,7 +63,7 @@ pub struct Comparison {
     /// Nominal minus robust, with the paired bootstrap SE: the objective's
     /// value, then per column as in [`Checked::columns`].
     pub saving: Option<(f64, f64)>,
-    pub savings: Vec<(usize, Option<(f64, f64)>)>,
+    pub savings: Vec<(Column, Option<(f64, f64)>)>,
 }
 
 /// The robust study: the fresh draws it was judged on and each objective's

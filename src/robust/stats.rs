@@ -20,35 +20,7 @@ pub enum Statistic {
 /// The statistics written when the file names none.
 pub const DEFAULT: [&str; 6] = ["mean", "sd", "p05", "p50", "p95", "max"];
 
-/// How many statistics a column can name: mean, sd, min, max, mean_se and
-/// the 101 percentiles p00…p100 ([`Statistic::slot`]).
-pub const SLOTS: usize = 106;
-
 impl Statistic {
-    /// The statistic's place among the [`SLOTS`].
-    pub fn slot(self) -> usize {
-        match self {
-            Statistic::Mean => 0,
-            Statistic::Sd => 1,
-            Statistic::Min => 2,
-            Statistic::Max => 3,
-            Statistic::MeanSe => 4,
-            Statistic::Quantile(p) => 5 + (p * 100.0).round() as usize,
-        }
-    }
-
-    /// The statistic in place `slot` (< [`SLOTS`]).
-    pub fn of_slot(slot: usize) -> Statistic {
-        match slot {
-            0 => Statistic::Mean,
-            1 => Statistic::Sd,
-            2 => Statistic::Min,
-            3 => Statistic::Max,
-            4 => Statistic::MeanSe,
-            s => Statistic::Quantile((s - 5) as f64 / 100.0),
-        }
-    }
-
     /// The name [`Statistic::parse`] reads (`mean_se` included).
     pub fn name(self) -> String {
         match self {
@@ -133,9 +105,16 @@ mod tests {
         assert_eq!(Statistic::parse("p101"), None);
         assert_eq!(Statistic::parse("median"), None);
         assert!(DEFAULT.iter().all(|n| Statistic::parse(n).is_some()));
-        for slot in 0..SLOTS {
-            let s = Statistic::of_slot(slot);
-            assert_eq!(s.slot(), slot);
+        let every = [
+            Statistic::Mean,
+            Statistic::Sd,
+            Statistic::Min,
+            Statistic::Max,
+            Statistic::MeanSe,
+        ]
+        .into_iter()
+        .chain((0..=100).map(|p| Statistic::Quantile(p as f64 / 100.0)));
+        for s in every {
             assert_eq!(Statistic::parse(&s.name()), Some(s), "{}", s.name());
         }
     }

@@ -4,7 +4,7 @@
 //! response's statistics over the ok draws with the Monte Carlo standard
 //! error of their mean.
 
-use super::column;
+use super::column::{Column, Values};
 use super::draws::Robust;
 use super::stats::Statistic;
 use crate::metrics::{Outcome, Precision, Status};
@@ -19,38 +19,106 @@ const FAILURES: [Status; 4] = [
     Status::NoEngage,
 ];
 
+/// One design point of a robust sweep, summarised over its M draws: a row
+/// of its per-point file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointSummary {
+    /// `ok` when every draw is, else the most frequent failure.
+    pub status: Status,
+    /// The share of the draws that ran ok.
+    pub ok_fraction: f64,
+    /// Every statistic column of the point's recorded responses (over its ok
+    /// draws; None where none has the response).
+    pub statistics: Vec<(Column, Option<f64>)>,
+}
+
+impl Values for PointSummary {
+    fn usable(&self) -> bool {
+        true
+    }
+
+    fn value(&self, c: Column) -> Option<f64> {
+        match c {
+            Column::OkFraction => Some(self.ok_fraction),
+            Column::Response(_) => None,
+            Column::Stat { .. } => self
+                .statistics
+                .iter()
+                .find(|(k, _)| *k == c)
+                .and_then(|(_, v)| *v),
+        }
+    }
+}
+
+/// What simulating a strategy gives: one run of a nominal sweep, or a robust
+/// sweep's point over its draws.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Simulated {
+    Run(Outcome),
+    Point(PointSummary),
+}
+
+impl Simulated {
+    /// The run's status, or the point's.
+    pub fn status(&self) -> Status {
+        match self {
+            Simulated::Run(o) => o.status,
+            Simulated::Point(p) => p.status,
+        }
+    }
+}
+
+impl Values for Simulated {
+    fn usable(&self) -> bool {
+        match self {
+            Simulated::Run(o) => o.usable(),
+            Simulated::Point(p) => p.usable(),
+        }
+    }
+
+    fn value(&self, c: Column) -> Option<f64> {
+        match self {
+            Simulated::Run(o) => o.value(c),
+            Simulated::Point(p) => p.value(c),
+        }
+    }
+}
+
 /// The per-point columns of a robust sweep recording `responses` (catalogue
-/// indices): `ok_fraction`, then per response every statistic and `mean_se`
-/// (indices of [`column`]).
-pub fn columns(responses: &[usize], robust: &Robust) -> Vec<usize> {
-    let mut out = vec![column::ok_fraction()];
-    for &r in responses {
-        out.extend(robust.statistics.iter().map(|&(_, s)| column::stat(r, s)));
-        out.push(column::stat(r, Statistic::MeanSe));
+/// indices): `ok_fraction`, then per response every statistic and `mean_se`.
+pub fn columns(responses: &[usize], robust: &Robust) -> Vec<Column> {
+    let mut out = vec![Column::OkFraction];
+    for &response in responses {
+        let stats = robust.statistics.iter().map(|&(_, s)| s);
+        out.extend(
+            stats
+                .chain([Statistic::MeanSe])
+                .map(|statistic| Column::Stat {
+                    response,
+                    statistic,
+                }),
+        );
     }
     out
 }
 
 /// The header: `run,<factors>,status`, then the [`columns`].
-pub fn header(factors: &[String], columns: &[usize]) -> String {
+pub fn header(factors: &[String], columns: &[Column]) -> String {
     let mut cols = vec!["run".to_string()];
     cols.extend(factors.iter().cloned());
     cols.push("status".into());
-    cols.extend(columns.iter().map(|&k| column::name(k)));
+    cols.extend(columns.iter().map(|c| c.name()));
     cols.join(",")
 }
 
 /// One design point from its draws: `status[i]` of draw i and `values[j][i]`
 /// of recorded response `responses[j]` (as the samples file holds them).
-/// The status is `ok` when every draw is, else the most frequent failure;
-/// `responses` of the result are indexed by [`column`] and hold the
-/// `ok_fraction` and the [`columns`]' statistics over the ok draws.
 pub fn point(
     status: &[Status],
     values: &[Vec<Option<f64>>],
     responses: &[usize],
     robust: &Robust,
-) -> Outcome {
+) -> PointSummary {
     let m = status.len();
     let ok: Vec<usize> = (0..m).filter(|&i| status[i] == Status::Ok).collect();
     let point_status = if ok.len() == m {
@@ -68,30 +136,41 @@ pub fn point(
             })
             .expect("four failures")
     };
-    let mut out = vec![None; column::count()];
-    out[column::ok_fraction()] = Some(ok.len() as f64 / m as f64);
-    for (&r, v) in responses.iter().zip(values) {
+    let mut statistics = Vec::new();
+    for (&response, v) in responses.iter().zip(values) {
         let mut x: Vec<f64> = ok.iter().filter_map(|&i| v[i]).collect();
         x.sort_by(f64::total_cmp);
         let stats = robust.statistics.iter().map(|&(_, s)| s);
-        for s in stats.chain([Statistic::MeanSe]) {
-            out[column::stat(r, s)] = if x.is_empty() { None } else { s.of(&x) };
+        for statistic in stats.chain([Statistic::MeanSe]) {
+            let value = if x.is_empty() { None } else { statistic.of(&x) };
+            statistics.push((
+                Column::Stat {
+                    response,
+                    statistic,
+                },
+                value,
+            ));
         }
     }
-    Outcome {
+    PointSummary {
         status: point_status,
-        responses: out,
-        precision: Precision::F64,
+        ok_fraction: ok.len() as f64 / m as f64,
+        statistics,
     }
 }
 
 /// One design point from its draws' outcomes (the draws `idx` of `draws`):
 /// [`point`] over their statuses and the values of `responses`.
-pub fn of_draws(draws: &[Outcome], idx: &[usize], responses: &[usize], robust: &Robust) -> Outcome {
+pub fn of_draws(
+    draws: &[Outcome],
+    idx: &[usize],
+    responses: &[usize],
+    robust: &Robust,
+) -> PointSummary {
     let status: Vec<Status> = idx.iter().map(|&i| draws[i].status).collect();
     let values: Vec<Vec<Option<f64>>> = responses
         .iter()
-        .map(|&r| idx.iter().map(|&i| draws[i].value(r)).collect())
+        .map(|&r| idx.iter().map(|&i| draws[i].responses[r]).collect())
         .collect();
     point(&status, &values, responses, robust)
 }
@@ -121,13 +200,10 @@ pub fn summarise(
             .iter()
             .map(|c| c[rows.clone()].to_vec())
             .collect();
-        out.push_str(&csv::row(
-            p,
-            &[],
-            x,
-            &point(&status, &values, responses, robust),
-            &columns,
-        ));
+        let point = point(&status, &values, responses, robust);
+        let cells: Vec<Option<f64>> = columns.iter().map(|&c| point.value(c)).collect();
+        // The statistics are f64 sums over the draws, whatever their precision.
+        out.push_str(&csv::row(p, &[], x, point.status, &cells, Precision::F64));
     }
     out
 }

@@ -9,6 +9,7 @@ use thiserror::Error;
 use super::{Indices, complete, indices};
 use crate::optimize::surrogate::Surfaces;
 use crate::results::Table;
+use crate::robust::column::Column;
 use crate::sweep::SweepPlan;
 use crate::sweep::plan::{DesignError, PlanError};
 use crate::sweep::spec::DesignSpec;
@@ -55,8 +56,7 @@ pub struct FactorIndices {
 /// One response's indices for every factor (the plan's order).
 #[derive(Clone, Debug)]
 pub struct ResponseIndices {
-    /// Catalogue index.
-    pub response: usize,
+    pub response: Column,
     /// Rows j of the scheme whose d + 2 runs all gave a value.
     pub complete: usize,
     pub factors: Vec<FactorIndices>,

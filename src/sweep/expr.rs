@@ -6,6 +6,7 @@
 use thiserror::Error;
 
 use crate::model::ParamError;
+use crate::robust::column::Column;
 
 /// Why a name in an objective or a constraint is not a usable response.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -51,16 +52,16 @@ pub enum ExprError {
 pub struct Inequality {
     /// One coefficient per factor.
     pub factors: Vec<f64>,
-    /// (response catalogue index, coefficient), each response once.
-    pub responses: Vec<(usize, f64)>,
+    /// (column, coefficient), each column once.
+    pub responses: Vec<(Column, f64)>,
     pub bound: f64,
     /// The text as written, for reports.
     pub text: String,
 }
 
 impl Inequality {
-    /// g = a·x + c·r − b (≤ 0 when met), `r(k)` the value of response k.
-    pub fn excess(&self, x: &[f64], r: &dyn Fn(usize) -> f64) -> f64 {
+    /// g = a·x + c·r − b (≤ 0 when met), `r(k)` the value of column k.
+    pub fn excess(&self, x: &[f64], r: &dyn Fn(Column) -> f64) -> f64 {
         let lin: f64 = self.factors.iter().zip(x).map(|(a, v)| a * v).sum();
         let resp: f64 = self.responses.iter().map(|&(k, c)| c * r(k)).sum();
         lin + resp - self.bound
@@ -178,7 +179,7 @@ fn side(toks: &[Token]) -> Result<Side, ExprError> {
 pub fn parse(
     text: &str,
     factors: &[String],
-    response: &dyn Fn(&str) -> Result<usize, ResponseError>,
+    response: &dyn Fn(&str) -> Result<Column, ResponseError>,
 ) -> Result<Inequality, ExprError> {
     let toks = tokens(text)?;
     let ops: Vec<usize> = (0..toks.len())
@@ -226,9 +227,11 @@ mod tests {
         ["tha", "thb", "thc"].map(String::from).to_vec()
     }
 
-    fn resp(n: &str) -> Result<usize, ResponseError> {
+    const THRUST: Column = Column::Response(7);
+
+    fn resp(n: &str) -> Result<Column, ResponseError> {
         match n {
-            "up.thrust.overshoot" => Ok(7),
+            "up.thrust.overshoot" => Ok(THRUST),
             _ => Err(ResponseError::NotRecorded(n.to_string())),
         }
     }
@@ -243,10 +246,10 @@ mod tests {
         assert_eq!(c.factors, vec![-2.0, 0.0, -1.0]);
         assert_eq!(c.bound, -30.0);
         let c = parse("up.thrust.overshoot <= 4000", &factors(), &resp).unwrap();
-        assert_eq!(c.responses, vec![(7, 1.0)]);
+        assert_eq!(c.responses, vec![(THRUST, 1.0)]);
         assert_eq!(c.bound, 4000.0);
         assert!(!c.is_linear());
-        let r = |k: usize| if k == 7 { 4500.0 } else { 0.0 };
+        let r = |k: Column| if k == THRUST { 4500.0 } else { 0.0 };
         assert_eq!(c.excess(&[0.0; 3], &r), 500.0);
     }
 

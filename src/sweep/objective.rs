@@ -10,7 +10,7 @@ use thiserror::Error;
 
 use super::expr::{self, ExprError, Inequality, ResponseError};
 use super::spec::{DesireSpec, ObjectiveSpec, ScaledSpec};
-use crate::robust::column::{self, Column};
+use crate::robust::column::Column;
 use crate::robust::stats::Statistic;
 
 /// A bad `[[objective]]` table: names it and the entry.
@@ -64,7 +64,7 @@ pub enum TermError {
 /// wᵢ·rᵢ/sᵢ.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scaled {
-    pub response: usize,
+    pub response: Column,
     pub scale: f64,
     pub weight: f64,
 }
@@ -80,7 +80,7 @@ pub enum Want {
 /// exponent `weight`, `importance` Iᵢ.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Desire {
-    pub response: usize,
+    pub response: Column,
     pub want: Want,
     pub low: f64,
     pub high: f64,
@@ -117,29 +117,32 @@ pub struct Objective {
 }
 
 impl Objective {
-    /// Validates one `[[objective]]` table; `recorded` are the columns
-    /// ([`column`] indices) the sweep offers (an objective can use only
+    /// Validates one `[[objective]]` table; `recorded` are the columns the
+    /// sweep offers (an objective can use only
     /// those: its recorded responses, or a robust sweep's per-point columns).
     pub fn resolve(
         spec: &ObjectiveSpec,
         factors: &[String],
-        recorded: &[usize],
+        recorded: &[Column],
     ) -> Result<Objective, ResolveError> {
         let fail = |problem| ResolveError {
             name: spec.name.clone(),
             problem,
         };
-        let response = |name: &str| -> Result<usize, ResponseError> {
-            let i = column::index(name)?;
+        let response = |name: &str| -> Result<Column, ResponseError> {
+            let i = Column::parse(name)?;
             if !recorded.contains(&i) {
-                let per_point = recorded.contains(&column::ok_fraction());
-                return Err(match Column::of(i) {
+                let per_point = recorded.contains(&Column::OkFraction);
+                return Err(match i {
                     Column::Response(_) if per_point => ResponseError::PerPoint(name.to_string()),
                     Column::Stat {
                         response,
                         statistic,
                     } if per_point
-                        && recorded.contains(&column::stat(response, Statistic::MeanSe)) =>
+                        && recorded.contains(&Column::Stat {
+                            response,
+                            statistic: Statistic::MeanSe,
+                        }) =>
                     {
                         ResponseError::Unwritten {
                             name: name.to_string(),
@@ -202,12 +205,14 @@ impl Objective {
     /// the constraints on them (a nominal run is judged by its status).
     /// None where no term is left.
     pub fn nominal(&self) -> Option<Objective> {
-        let base = |k: usize| match Column::of(k) {
-            Column::Response(r) => Some(r),
+        let base = |k: Column| match k {
+            Column::Response(_) => Some(k),
             Column::Stat {
                 response,
                 statistic,
-            } if !matches!(statistic, Statistic::Sd | Statistic::MeanSe) => Some(response),
+            } if !matches!(statistic, Statistic::Sd | Statistic::MeanSe) => {
+                Some(Column::Response(response))
+            }
             _ => None,
         };
         let goal = match &self.goal {
@@ -240,7 +245,7 @@ impl Objective {
             .constraints
             .iter()
             .filter_map(|c| {
-                let responses: Option<Vec<(usize, f64)>> = c
+                let responses: Option<Vec<(Column, f64)>> = c
                     .responses
                     .iter()
                     .map(|&(k, a)| base(k).map(|r| (r, a)))
@@ -259,8 +264,8 @@ impl Objective {
     }
 
     /// Every response the objective or its constraints use, once each.
-    pub fn responses(&self) -> Vec<usize> {
-        let mut out: Vec<usize> = match &self.goal {
+    pub fn responses(&self) -> Vec<Column> {
+        let mut out: Vec<Column> = match &self.goal {
             Goal::Minimize(t) => t.iter().map(|t| t.response).collect(),
             Goal::Desirability(t) => t.iter().map(|t| t.response).collect(),
         };
@@ -279,7 +284,7 @@ impl Objective {
     }
 
     /// What the optimiser minimises: Σ wᵢrᵢ/sᵢ, or 1 − D.
-    pub fn cost(&self, r: &dyn Fn(usize) -> f64) -> f64 {
+    pub fn cost(&self, r: &dyn Fn(Column) -> f64) -> f64 {
         match &self.goal {
             Goal::Minimize(t) => t.iter().map(|t| t.weight * r(t.response) / t.scale).sum(),
             Goal::Desirability(t) => {
@@ -319,7 +324,7 @@ fn positive(what: &'static str, value: f64) -> Result<f64, TermError> {
     }
 }
 
-type Resolve<'a> = &'a dyn Fn(&str) -> Result<usize, ResponseError>;
+type Resolve<'a> = &'a dyn Fn(&str) -> Result<Column, ResponseError>;
 
 fn scaled(t: &ScaledSpec, response: Resolve) -> Result<Scaled, TermError> {
     Ok(Scaled {
@@ -366,7 +371,7 @@ mod tests {
 
     fn desire(want: Want) -> Desire {
         Desire {
-            response: 0,
+            response: Column::Response(0),
             want,
             low: 10.0,
             high: 20.0,
@@ -393,7 +398,7 @@ mod tests {
         let mut a = desire(Want::Minimize);
         a.weight = 1.0;
         let mut b = a.clone();
-        b.response = 1;
+        b.response = Column::Response(1);
         b.importance = 1.0;
         let o = Objective {
             name: "D".into(),
@@ -401,7 +406,7 @@ mod tests {
             constraints: vec![],
         };
         // d₀ = 0.5 (importance 3), d₁ = 0.8 (importance 1).
-        let r = |k: usize| if k == 0 { 15.0 } else { 12.0 };
+        let r = |k: Column| if k == Column::Response(0) { 15.0 } else { 12.0 };
         let want = (0.5f64.powi(3) * 0.8).powf(0.25);
         assert!((o.value(o.cost(&r)) - want).abs() < 1e-15);
     }

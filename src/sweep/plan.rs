@@ -14,8 +14,9 @@ use super::spec::FitSpec;
 use super::spec::{Alpha, DesignSpec, FactorSpec, Levels, SweepSpec};
 use crate::metrics::{response_index, response_names};
 use crate::model::{GRID_KEYS, Model, ParamError, Params, SCALAR_KEYS, Value, nearest_key};
+use crate::robust::column::Column;
 use crate::robust::draws::{FactorInfo, Robust, RobustError};
-use crate::robust::{column, summary};
+use crate::robust::summary;
 
 /// A bad sweep file: names the file, and the entry in it.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -387,7 +388,7 @@ impl SweepPlan {
         let robust = Robust::new(&spec.uncertain, spec.robust.as_ref(), &infos, &base)?;
         let names: Vec<String> = factors.iter().map(|f| f.name.clone()).collect();
         let columns = match &robust {
-            None => responses.clone(),
+            None => responses.iter().map(|&r| Column::Response(r)).collect(),
             Some(r) => summary::columns(&responses, r),
         };
         let mut objectives: Vec<Objective> = Vec::new();
@@ -447,10 +448,10 @@ impl SweepPlan {
         }
     }
 
-    /// The columns between `run` and `status` in the results file: the
-    /// factors; in a robust sweep `point`, `sample`, the factors (jittered)
-    /// and the uncertain keys.
-    pub fn columns(&self) -> Vec<String> {
+    /// The names of the columns between `run` and `status` in the results
+    /// file: the factors; in a robust sweep `point`, `sample`, the factors
+    /// (jittered) and the uncertain keys.
+    pub fn run_columns(&self) -> Vec<String> {
         let Some(r) = &self.robust else {
             return self.factor_names();
         };
@@ -460,7 +461,7 @@ impl SweepPlan {
         cols
     }
 
-    /// A run's values of [`SweepPlan::columns`]: the whole numbers (a
+    /// A run's values of [`SweepPlan::run_columns`]: the whole numbers (a
     /// robust run's point and sample), then the rest.
     pub fn row_values(&self, run: usize) -> (Vec<usize>, Vec<f64>) {
         match (self.locate(run), &self.robust) {
@@ -483,19 +484,23 @@ impl SweepPlan {
         self.factors.iter().map(|f| f.name.clone()).collect()
     }
 
-    /// What a downstream command can name as a response ([`column`]
-    /// indices): the recorded responses; in a robust sweep the columns of its
-    /// per-point file, `ok_fraction` and every response's statistics.
-    pub fn outputs(&self) -> Vec<usize> {
+    /// What a downstream command can name as a response: the recorded
+    /// responses; in a robust sweep the columns of its per-point file,
+    /// `ok_fraction` and every response's statistics.
+    pub fn outputs(&self) -> Vec<Column> {
         match &self.robust {
-            None => self.responses.clone(),
+            None => self
+                .responses
+                .iter()
+                .map(|&r| Column::Response(r))
+                .collect(),
             Some(r) => summary::columns(&self.responses, r),
         }
     }
 
     /// The names of [`SweepPlan::outputs`].
     pub fn output_names(&self) -> Vec<String> {
-        self.outputs().into_iter().map(column::name).collect()
+        self.outputs().into_iter().map(Column::name).collect()
     }
 
     /// The recorded responses' names, in order (its response columns).

@@ -111,7 +111,7 @@ fn rows(
 ) -> Result<Summary, RunError> {
     let partial = sidecar(out, ".partial");
     let journal_path = sidecar(out, ".partial.json");
-    let header = results::header(&plan.columns(), &plan.responses);
+    let header = results::header(&plan.run_columns(), &plan.responses);
     let runs = shard_runs(plan.runs(), opts.shard);
     let mut journal = Journal {
         hash: plan.hash.clone(),
@@ -167,7 +167,7 @@ fn rows(
         let mut text = String::new();
         for (&r, o) in ids.iter().zip(&outcomes) {
             let (ids, values) = plan.row_values(r);
-            text.push_str(&results::row(r, &ids, &values, o, &plan.responses));
+            text.push_str(&results::run_row(r, &ids, &values, o, &plan.responses));
         }
         file.write_all(text.as_bytes()).map_err(io(&partial))?;
         file.sync_data().map_err(io(&partial))?;

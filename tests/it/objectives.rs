@@ -5,9 +5,9 @@
 
 use std::path::Path;
 
-use shiftsweep::metrics::response_index;
 use shiftsweep::optimize::Solution;
 use shiftsweep::optimize::surrogate::{self, Fitted, Surfaces};
+use shiftsweep::robust::column::Column;
 use shiftsweep::rsm::{ModelChoice, Order, data::Data};
 use shiftsweep::sweep::Coding;
 use shiftsweep::sweep::objective::{Goal, Objective, Scaled};
@@ -36,7 +36,7 @@ fn seed_surfaces() -> Surfaces {
         .map(|(col, name)| {
             let data = Data::from_csv(&file, &factors, col, false).unwrap();
             let f = Fitted::new(
-                response_index(name).unwrap(),
+                Column::parse(name).unwrap(),
                 data,
                 ModelChoice::Order(Order::Quadratic),
                 None,
@@ -48,9 +48,9 @@ fn seed_surfaces() -> Surfaces {
     Surfaces::of(&fits)
 }
 
-fn idx(column: &str) -> usize {
+fn idx(column: &str) -> Column {
     let name = COLUMNS.iter().find(|c| c.0 == column).unwrap().1;
-    response_index(name).unwrap()
+    Column::parse(name).unwrap()
 }
 
 fn model(terms: &[(&str, f64)]) -> Objective {

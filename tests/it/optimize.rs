@@ -3,6 +3,7 @@
 //! degenerate vertex, a nonlinear constraint, and an infeasible problem.
 
 use shiftsweep::optimize::{FEASIBILITY, Linear, Problem, Solution, minimize};
+use shiftsweep::robust::column::Column;
 use shiftsweep::sweep::Coding;
 
 fn optimum(problem: &Problem, starts: usize) -> (Vec<f64>, f64) {
@@ -208,12 +209,17 @@ fn surrogate_and_simulator_optima_agree_where_the_surface_is_exact() {
         xs.concat(),
         xs.iter().map(|x| q(x)).collect(),
     );
-    let fitted = Fitted::new(0, data, ModelChoice::Order(Order::Quadratic), None);
+    let fitted = Fitted::new(
+        Column::Response(0),
+        data,
+        ModelChoice::Order(Order::Quadratic),
+        None,
+    );
     assert!(fitted.analysis.as_ref().unwrap().fit.is_exact());
     let objective = Objective {
         name: "q".into(),
         goal: Goal::Minimize(vec![Scaled {
-            response: 0,
+            response: Column::Response(0),
             scale: 1.0,
             weight: 1.0,
         }]),

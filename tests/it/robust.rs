@@ -33,7 +33,7 @@ fn runs_are_points_times_draws() {
     let plan = SweepPlan::parse(SWEEP, "robust.toml").unwrap();
     assert_eq!(plan.runs(), 4 * 32);
     assert_eq!(
-        plan.columns(),
+        plan.run_columns(),
         ["point", "sample", "tha", "clutch.pressure_max"]
     );
     for d in 0..32 {
