@@ -6,7 +6,7 @@
 use super::{Boxed, Problem, Solution, minimize};
 use crate::robust::column::Column;
 use crate::rsm::fit::{Fit, FitError};
-use crate::rsm::{Analysis, ModelChoice, analyse, data::Data};
+use crate::rsm::{Analysis, ModelChoice, Prediction, analyse, data::Data};
 use crate::sweep::Coding;
 use crate::sweep::objective::Objective;
 
@@ -14,7 +14,7 @@ use crate::sweep::objective::Objective;
 #[derive(Clone, Debug)]
 pub enum Surface {
     Fitted {
-        fit: Fit,
+        fit: Box<Fit>,
         coding: Vec<Coding>,
     },
     /// The response took one value on every row (a surface of degree 0).
@@ -53,11 +53,34 @@ impl Fitted {
         }
     }
 
+    /// The prediction at `x` (actual units) with its intervals, where there
+    /// is a surface (a constant one has none).
+    pub fn prediction(&self, x: &[f64]) -> Option<Prediction> {
+        match &self.analysis {
+            Ok(a) => {
+                let xc: Vec<f64> = self
+                    .data
+                    .coding
+                    .iter()
+                    .zip(x)
+                    .map(|(c, v)| c.code(*v))
+                    .collect();
+                Some(a.predict_coded(&xc))
+            }
+            Err(FitError::ConstantResponse { value }) => Some(Prediction {
+                value: *value,
+                mean95: None,
+                new95: None,
+            }),
+            Err(_) => None,
+        }
+    }
+
     /// The surface, where there is one.
     pub fn surface(&self) -> Option<Surface> {
         match &self.analysis {
             Ok(a) => Some(Surface::Fitted {
-                fit: a.fit.clone(),
+                fit: Box::new(a.fit.clone()),
                 coding: self.data.coding.clone(),
             }),
             Err(FitError::ConstantResponse { value }) => Some(Surface::Constant(*value)),

@@ -327,7 +327,8 @@ fn pictures(
 /// The main job: the sweep into DIR/results.csv (and its meta), every
 /// response fitted (fits.json, anova.md), every objective optimised on the
 /// surfaces and simulated with the baseline (optimum.csv), the pictures
-/// (maps/, plots/) and report.md embedding them. Each file appears whole or
+/// (maps/, plots/), report.md embedding them and report.html (the same
+/// with the interactive profiler and explorer). Each file appears whole or
 /// not at all.
 pub fn run(
     plan: &SweepPlan,
@@ -406,6 +407,10 @@ pub fn run(
     files.extend(maps);
     let path = dir.join("report.md");
     AtomicFile::write(&path, md.as_bytes()).map_err(io(&path))?;
+    files.push(path);
+    let path = dir.join("report.html");
+    let page = report::html::page(plan, &fits, &strategies, &md);
+    AtomicFile::write(&path, page.as_bytes()).map_err(io(&path))?;
     files.push(path);
     Ok(Written {
         files,

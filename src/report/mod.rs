@@ -10,6 +10,7 @@ use std::path::Path;
 pub mod check;
 pub mod figures;
 pub mod fit;
+pub mod html;
 pub mod optimum;
 pub mod plot;
 pub mod robust;

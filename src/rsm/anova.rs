@@ -111,6 +111,12 @@ pub struct Anova {
     /// The residuals are rounding only (the polynomial reproduces the data):
     /// F, t and p do not exist.
     pub exact: bool,
+    /// The residual mean square σ̂² (None without residual degrees of
+    /// freedom, or for an exact fit).
+    pub mse: Option<f64>,
+    /// t(0.975, n − p), the two-sided 95 % quantile (None without residual
+    /// degrees of freedom).
+    pub t975: Option<f64>,
     pub std_dev: Option<f64>,
     pub mean: f64,
     pub cv_percent: Option<f64>,
@@ -206,6 +212,8 @@ impl Anova {
             cor_total,
             rows: n,
             exact,
+            mse,
+            t975,
             std_dev,
             mean: fit.mean,
             cv_percent: std_dev

@@ -50,8 +50,11 @@ pub struct Fit {
     pub terms: Vec<Term>,
     /// Coefficients in coded units.
     pub coef: Vec<f64>,
-    /// [(XᵀX)⁻¹]ⱼⱼ.
+    /// [(XᵀX)⁻¹]ⱼⱼ, as the squared row norms of R⁻¹.
     pub xtx_inv_diag: Vec<f64>,
+    /// (XᵀX)⁻¹ = R⁻¹R⁻ᵀ, p×p row-major: the coefficients' covariance over
+    /// σ², for the variance x₀ᵀ(XᵀX)⁻¹x₀·σ² of the fitted mean at x₀.
+    pub xtx_inv: Vec<f64>,
     /// Variance inflation factors (the intercept has none).
     pub vif: Vec<Option<f64>>,
     pub rows: usize,
@@ -121,6 +124,13 @@ impl Fit {
             .map(|i| (i..p).map(|k| rinv[(i, k)] * r[(k, p)]).sum())
             .collect();
         let xtx_inv_diag: Vec<f64> = (0..p).map(|i| rinv.row(i).squared_norm_l2()).collect();
+        // R⁻¹ is upper triangular: [R⁻¹R⁻ᵀ]ᵢⱼ = Σ_{k ≥ max(i, j)} R⁻¹ᵢₖR⁻¹ⱼₖ.
+        let xtx_inv: Vec<f64> = (0..p * p)
+            .map(|ij| {
+                let (i, j) = (ij / p, ij % p);
+                (i.max(j)..p).map(|k| rinv[(i, k)] * rinv[(j, k)]).sum()
+            })
+            .collect();
 
         // Pass 2: residuals, leverages, fitted range, column moments for VIF.
         let parts: Vec<Pass2> = chunks
@@ -149,6 +159,7 @@ impl Fit {
             terms: terms.to_vec(),
             coef,
             xtx_inv_diag,
+            xtx_inv,
             vif,
             rows: n,
             mean,
@@ -166,6 +177,21 @@ impl Fit {
             .iter()
             .zip(&self.coef)
             .map(|(t, b)| b * t.eval(xc))
+            .sum()
+    }
+
+    /// The model row x₀ at coded factor values: every term's monomial.
+    pub fn row(&self, xc: &[f64]) -> Vec<f64> {
+        self.terms.iter().map(|t| t.eval(xc)).collect()
+    }
+
+    /// x₀ᵀ(XᵀX)⁻¹x₀ at coded factor values: the fitted mean's variance over
+    /// σ² (its leverage, at a design point).
+    pub fn variance_factor(&self, xc: &[f64]) -> f64 {
+        let x = self.row(xc);
+        let p = x.len();
+        (0..p)
+            .map(|i| x[i] * (0..p).map(|j| self.xtx_inv[i * p + j] * x[j]).sum::<f64>())
             .sum()
     }
 

@@ -36,6 +36,34 @@ impl Analysis {
             None => self.order.name().to_string(),
         }
     }
+
+    /// The prediction at coded factor values `xc`.
+    pub fn predict_coded(&self, xc: &[f64]) -> Prediction {
+        let value = self.fit.predict_coded(xc);
+        let h = self.fit.variance_factor(xc);
+        let half = |extra: f64| {
+            let (mse, t) = (self.anova.mse?, self.anova.t975?);
+            let w = t * (mse * (extra + h)).sqrt();
+            Some((value - w, value + w))
+        };
+        Prediction {
+            value,
+            mean95: half(0.0),
+            new95: half(1.0),
+        }
+    }
+}
+
+/// The fitted mean at a point with its 95 % intervals: the confidence
+/// interval of the mean, ŷ ± t(0.975, n − p)·σ̂·√(x₀ᵀ(XᵀX)⁻¹x₀), and the
+/// prediction interval of one new run, ŷ ± t·σ̂·√(1 + x₀ᵀ(XᵀX)⁻¹x₀)
+/// (Montgomery, Design and Analysis of Experiments, §10.6). Both are None
+/// where the fit has no residual mean square (saturated, or exact).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    pub value: f64,
+    pub mean95: Option<(f64, f64)>,
+    pub new95: Option<(f64, f64)>,
 }
 
 /// Chooses, fits and analyses a surface; with `reduce`, eliminates terms

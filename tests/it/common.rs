@@ -16,6 +16,21 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `shiftsweep COMMAND SPEC FLAG OUT --backend cpu --quiet` (`sweep` with
+/// `--out`, `run` with `--out-dir`), which must succeed.
+pub fn on_cpu(command: &str, spec: &Path, flag: &str, out: &Path) {
+    let o = shiftsweep(&[
+        command,
+        spec.to_str().unwrap(),
+        flag,
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// Whether the GPU tests must find an adapter (`SHIFTSWEEP_REQUIRE_GPU=1`,
 /// set by `.ci/run`, where lavapipe is installed): then a missing adapter
 /// fails the test instead of skipping it.

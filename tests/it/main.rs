@@ -16,6 +16,7 @@ mod map;
 mod objectives;
 mod optimize;
 mod physics;
+mod report_html;
 mod robust;
 mod rsm;
 mod sensitivity;

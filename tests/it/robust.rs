@@ -85,16 +85,7 @@ fn a_robust_sweep_writes_samples_and_points() {
     let spec = dir.path().join("robust.toml");
     std::fs::write(&spec, SWEEP.replace("samples = 32", "samples = 6")).unwrap();
     let out = dir.path().join("r.csv");
-    let o = shiftsweep(&[
-        "sweep",
-        spec.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    crate::common::on_cpu("sweep", &spec, "--out", &out);
     let samples = std::fs::read_to_string(dir.path().join("r.samples.csv")).unwrap();
     let rows: Vec<Vec<&str>> = samples
         .lines()
@@ -242,7 +233,6 @@ fn robust_objectives_name_statistics() {
 /// worse than the nominal one's beyond their paired standard error.
 #[test]
 fn run_sets_the_robust_optimum_against_the_nominal() {
-    use crate::common::{shiftsweep, stderr};
     let dir = tempfile::tempdir().unwrap();
     let shipped = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/robust-upshift.toml"),
@@ -251,16 +241,7 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
     let spec = dir.path().join("robust-upshift.toml");
     std::fs::write(&spec, shipped.replace("samples = 256", "samples = 12")).unwrap();
     let out = dir.path().join("out");
-    let o = shiftsweep(&[
-        "run",
-        spec.to_str().unwrap(),
-        "--out-dir",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    crate::common::on_cpu("run", &spec, "--out-dir", &out);
     let csv = std::fs::read_to_string(out.join("robust.csv")).unwrap();
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     let cell = |strategy: &str, quantity: &str| -> (f64, Option<f64>) {

@@ -1,0 +1,308 @@
+//! report.html in a real browser (headless Chromium, `--dump-dom`): the
+//! page's self-check passes with no script error, the predictions and
+//! objective values it shows at a fragment equal the fits' to 1e-9
+//! relative, a bad fragment is a message on the page, it never shows NaN,
+//! and it needs nothing but its own folder.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use shiftsweep::optimize::surrogate::Fitted;
+use shiftsweep::pipeline;
+use shiftsweep::robust::column::Column;
+use shiftsweep::sweep::SweepPlan;
+
+use crate::common::{on_cpu, stderr};
+
+/// The relative agreement the issue asks of the page against `fit`: the
+/// page repeats the Rust arithmetic, so any real difference is a bug.
+const AGREE: f64 = 1e-9;
+
+/// Whether the browser tests must find Chromium (`SHIFTSWEEP_REQUIRE_BROWSER=1`,
+/// set by the README's test command, where `.ci/run` installs it).
+fn require_browser() -> bool {
+    std::env::var("SHIFTSWEEP_REQUIRE_BROWSER").is_ok_and(|v| v == "1")
+}
+
+fn chromium() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    for name in ["chromium", "chromium-browser", "google-chrome"] {
+        for dir in std::env::split_paths(&path) {
+            let p = dir.join(name);
+            if p.is_file() {
+                return Some(p);
+            }
+        }
+    }
+    assert!(
+        !require_browser(),
+        "SHIFTSWEEP_REQUIRE_BROWSER=1, but no chromium on PATH"
+    );
+    eprintln!("skipped: no chromium on PATH");
+    None
+}
+
+/// The DOM of `page#fragment` after its script ran.
+fn dom(browser: &Path, page: &Path, fragment: &str) -> String {
+    let profile = tempfile::tempdir().unwrap();
+    let url = format!(
+        "file://{}#{fragment}",
+        page.canonicalize().unwrap().display()
+    );
+    let o = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            &format!("--user-data-dir={}", profile.path().display()),
+            "--dump-dom",
+            &url,
+        ])
+        .output()
+        .expect("chromium runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// The attributes of every element carrying attribute `key`, by its value.
+fn elements(dom: &str, key: &str) -> HashMap<String, HashMap<String, String>> {
+    let mut out = HashMap::new();
+    let needle = format!(" {key}=\"");
+    let mut from = 0;
+    while let Some(i) = dom[from..].find(&needle) {
+        let at = from + i;
+        let start = dom[..at].rfind('<').unwrap();
+        let end = at + dom[at..].find('>').unwrap();
+        let attrs = attributes(&dom[start..end]);
+        out.insert(attrs[key].clone(), attrs);
+        from = end;
+    }
+    out
+}
+
+fn attributes(tag: &str) -> HashMap<String, String> {
+    let mut out = HashMap::new();
+    let mut rest = tag;
+    while let Some(eq) = rest.find("=\"") {
+        let name = rest[..eq].rsplit(' ').next().unwrap().to_string();
+        let value_end = eq + 2 + rest[eq + 2..].find('"').unwrap();
+        out.insert(name, rest[eq + 2..value_end].replace("&amp;", "&"));
+        rest = &rest[value_end + 1..];
+    }
+    out
+}
+
+/// The part of the DOM a reader sees: everything before the data and the
+/// script.
+fn visible(dom: &str) -> &str {
+    &dom[..dom.find("<script type=\"application/json\"").unwrap()]
+}
+
+fn close(got: &str, want: f64, what: &str) {
+    let g: f64 = got
+        .parse()
+        .unwrap_or_else(|_| panic!("{what}: `{got}` is no number"));
+    assert!(
+        (g - want).abs() <= AGREE * want.abs().max(f64::MIN_POSITIVE),
+        "{what}: page {g} against fit {want}"
+    );
+}
+
+/// The point a fragment sets: the box centre with the named factors moved.
+fn point(plan: &SweepPlan, fragment: &str) -> Vec<f64> {
+    let mut x: Vec<f64> = plan.bounds().iter().map(|c| c.mid()).collect();
+    for part in fragment.split('&').filter(|p| !p.is_empty()) {
+        let (k, v) = part.split_once('=').unwrap();
+        let j = plan.factors.iter().position(|f| f.name == k).unwrap();
+        x[j] = v.parse().unwrap();
+    }
+    x
+}
+
+/// Loads `dir/report.html` at each fragment: the self-check passed, no
+/// script error, no NaN, and every prediction (value, 95 % band of the mean)
+/// and objective value equal to the fits'. Returns how many predictions with
+/// a band it compared.
+fn check(browser: &Path, spec: &Path, dir: &Path, fragments: &[&str]) -> usize {
+    let plan = SweepPlan::load(spec).unwrap();
+    let fits: Vec<Fitted> = pipeline::fit_all(&plan, &dir.join("results.csv")).unwrap();
+    let page = dir.join("report.html");
+    let mut banded = 0;
+    for fragment in fragments {
+        let full = dom(browser, &page, fragment);
+        let d = visible(&full);
+        let self_check = elements(d, "id").remove("selfcheck").unwrap();
+        assert_eq!(self_check["data-ok"], "true", "{fragment}: {self_check:?}");
+        assert!(
+            !d.contains("data-script-error"),
+            "{fragment}: a script error"
+        );
+        assert!(!d.contains("data-error"), "{fragment}: a message");
+        assert!(!d.contains("NaN"), "{fragment}: NaN shown");
+        let x = point(&plan, fragment);
+        let shown = elements(d, "data-prediction");
+        for f in &fits {
+            let name = f.response.name();
+            let Some(p) = f.prediction(&x) else { continue };
+            let e = &shown[&name];
+            close(&e["data-value"], p.value, &format!("{fragment} {name}"));
+            if let Some((lo, hi)) = p.mean95 {
+                close(&e["data-low95"], lo, &format!("{fragment} {name} low95"));
+                close(&e["data-high95"], hi, &format!("{fragment} {name} high95"));
+                banded += 1;
+            }
+        }
+        let objectives = elements(d, "data-objective");
+        for o in &plan.objectives {
+            let predict = |k: Column| {
+                let f = fits.iter().find(|f| f.response == k).unwrap();
+                f.prediction(&x).unwrap().value
+            };
+            let want = o.value(o.cost(&predict));
+            close(
+                &objectives[&o.name]["data-value"],
+                want,
+                &format!("{fragment} {}", o.name),
+            );
+        }
+    }
+    banded
+}
+
+fn run(spec: &Path, out: &Path) {
+    on_cpu("run", spec, "--out-dir", out);
+}
+
+fn shipped(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sweeps")
+        .join(name)
+}
+
+/// The shipped pipelines' pages: a full quadratic (upshift) and a reduced
+/// one (downshift, backward elimination at 0.1).
+#[test]
+fn the_paper_pipelines_pages_agree_with_their_fits_in_a_browser() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let up = shipped("paper-upshift-bbd.toml");
+    run(&up, &dir.path().join("up"));
+    let n = check(
+        &browser,
+        &up,
+        &dir.path().join("up"),
+        &["", "tha=16.5&thb=13", "tha=15.25&thb=12.125&thc=11.75"],
+    );
+    assert!(n > 0, "no band compared");
+    let down = shipped("paper-downshift-bbd.toml");
+    run(&down, &dir.path().join("down"));
+    let plan = SweepPlan::load(&down).unwrap();
+    let names: Vec<&str> = plan.factors.iter().map(|f| f.name.as_str()).collect();
+    let (lo, hi) = (plan.factors[0].low, plan.factors[1].high);
+    let frag = format!("{}={lo}&{}={hi}", names[0], names[1]);
+    check(&browser, &down, &dir.path().join("down"), &["", &frag]);
+}
+
+/// A cubic (the upshift on a 4-level grid, 64 runs, 20 terms) with a
+/// desirability objective beside the seed's, and a robust sweep, whose
+/// surfaces are its per-point statistic columns.
+#[test]
+fn a_cubic_and_a_robust_sweeps_pages_agree_with_their_fits() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(shipped("paper-upshift-bbd.toml")).unwrap();
+    let design = text.find("[design]").unwrap();
+    let fit = text.find("[fit]").unwrap();
+    let cubic = format!(
+        "{}[design]\nkind = \"grid\"\nlevels = 4\n\n{}",
+        &text[..design],
+        &text[fit..]
+    )
+    .replace("model = \"quadratic\"", "model = \"cubic\"")
+        + "\n[[objective]]\nname = \"smooth\"\ndesirability = [\n\
+        { response = \"up.friction_torque.overshoot\", goal = \"minimize\", low = 380.0, high = 420.0 },\n\
+        { response = \"up.lock_time\", goal = \"target\", target = 13.1, low = 13.0, high = 13.3, weight = 2, importance = 5 },\n]\n";
+    let spec = dir.path().join("cubic.toml");
+    std::fs::write(&spec, cubic).unwrap();
+    run(&spec, &dir.path().join("cubic"));
+    let fits = std::fs::read_to_string(dir.path().join("cubic/fits.json")).unwrap();
+    assert!(fits.contains("tha^3"), "a cubic was fitted");
+    check(
+        &browser,
+        &spec,
+        &dir.path().join("cubic"),
+        &["tha=17&thc=9.5"],
+    );
+
+    let shipped_robust = std::fs::read_to_string(shipped("robust-upshift.toml")).unwrap();
+    let spec = dir.path().join("robust.toml");
+    std::fs::write(
+        &spec,
+        shipped_robust.replace("samples = 256", "samples = 12"),
+    )
+    .unwrap();
+    run(&spec, &dir.path().join("robust"));
+    let d = dom(&browser, &dir.path().join("robust/report.html"), "");
+    let shown = elements(visible(&d), "data-prediction");
+    assert!(
+        shown.contains_key("up.engine_speed.overshoot.p95") && shown.contains_key("ok_fraction"),
+        "{:?}",
+        shown.keys()
+    );
+    check(&browser, &spec, &dir.path().join("robust"), &["thb=12.25"]);
+}
+
+/// A fragment naming no factor, a value out of bounds and one that is no
+/// number are each a message on the page; the known factors still apply.
+#[test]
+fn a_bad_fragment_is_said_on_the_page() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let up = shipped("paper-upshift-bbd.toml");
+    run(&up, dir.path());
+    let page = dir.path().join("report.html");
+    for (fragment, kind) in [
+        ("thx=1", "unknown-factor"),
+        ("tha=99", "out-of-bounds"),
+        ("tha=abc", "not-a-number"),
+    ] {
+        let full = dom(&browser, &page, &format!("thb=13&{fragment}"));
+        let d = visible(&full);
+        let errors = elements(d, "data-error");
+        assert!(errors.contains_key(kind), "{fragment}: {errors:?}");
+        assert!(!d.contains("NaN"), "{fragment}: NaN shown");
+        let boxes = elements(d, "data-factor");
+        assert_eq!(boxes["thb"]["value"], "13", "{fragment}: thb still set");
+        let thb = elements(d, "data-prediction");
+        assert!(thb.values().all(|e| e.contains_key("data-value")));
+    }
+}
+
+/// The page is one file that needs only its folder: no `http` in any `src`
+/// or `href`, every relative picture present.
+#[test]
+fn the_page_needs_nothing_but_its_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let up = shipped("paper-upshift-bbd.toml");
+    run(&up, dir.path());
+    let page = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    let mut pictures = 0;
+    for attr in ["src=\"", "href=\""] {
+        for (i, _) in page.match_indices(attr) {
+            let rest = &page[i + attr.len()..];
+            let target = &rest[..rest.find('"').unwrap()];
+            assert!(!target.contains("http"), "{attr}{target}");
+            if attr == "src=\"" {
+                assert!(dir.path().join(target).is_file(), "{target} missing");
+                pictures += 1;
+            }
+        }
+    }
+    assert!(
+        pictures > 10,
+        "the report's pictures are linked ({pictures})"
+    );
+    assert!(!page.contains("<link"), "no external style sheet");
+}
