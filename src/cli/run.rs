@@ -44,7 +44,12 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             eprintln!("{}", runs_line(&plan.name, plan.runs(), backend.as_ref()));
         }
         let written = pipeline::run(plan, backend.as_ref(), &opts, dir)?;
-        for s in &written.strategies {
+        let listed = written
+            .strategies
+            .iter()
+            .map(|s| (s, s.status().to_string()))
+            .chain(written.refined.iter().map(|s| (s, "refined".to_string())));
+        for (s, kind) in listed {
             let x = plan.assignments(&s.x, |_| true, |v| report::sig(v, 6));
             // Every objective's simulated value at this strategy (the
             // surface values are in report.md).
@@ -65,7 +70,7 @@ pub fn run(args: &Args) -> Result<(), Failure> {
                 "{}: {:<10} {:<10} {}  simulated: {}",
                 plan.name,
                 s.name,
-                s.status(),
+                kind,
                 x.join(", "),
                 values.join(", ")
             );

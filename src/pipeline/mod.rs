@@ -241,6 +241,9 @@ pub struct Written {
     pub files: Vec<PathBuf>,
     pub sweep: sweep_run::Summary,
     pub strategies: Vec<Strategy>,
+    /// Each objective's optimum refined on the simulator (empty with
+    /// `[optimize] refine = false`).
+    pub refined: Vec<Strategy>,
 }
 
 /// The error of an I/O step on `path`.
@@ -251,12 +254,14 @@ pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PipelineError {
 
 /// The pictures of `run`: DIR/maps (the grid's maps for a grid sweep, else
 /// the surfaces', with the optima marked) and DIR/plots/<strategy>.png (each
-/// strategy over time). Returns (maps and slice CSVs, strategy pictures).
+/// strategy over time; a refined optimum's `<objective>-refined.png`).
+/// Returns (maps and slice CSVs, strategy pictures).
 fn pictures(
     plan: &SweepPlan,
     backend: &dyn Backend,
     surfaces: &Surfaces,
     strategies: &[Strategy],
+    refined: &[Strategy],
     results: &Path,
     dir: &Path,
 ) -> Result<(Vec<PathBuf>, Vec<PathBuf>), PipelineError> {
@@ -283,6 +288,10 @@ fn pictures(
                 name: s.name.clone(),
                 x: s.x.clone(),
             })
+            .chain(refined.iter().map(|s| map::Marker {
+                name: format!("{} refined", s.name),
+                x: s.x.clone(),
+            }))
             .collect();
         let at = optima
             .first()
@@ -302,7 +311,11 @@ fn pictures(
         files
     };
     let mut traces = Vec::new();
-    for s in strategies {
+    let named = strategies
+        .iter()
+        .map(|s| (s.name.clone(), s))
+        .chain(refined.iter().map(|s| (format!("{}-refined", s.name), s)));
+    for (name, s) in named {
         let Some(model) = plan.params_at(&s.x).ok().and_then(|p| Model::new(p).ok()) else {
             continue;
         };
@@ -311,10 +324,10 @@ fn pictures(
             rec.sample(k, y)
         });
         let x = plan.assignments(&s.x, |_| true, report::short);
-        let path = plots_dir.join(format!("{}.png", s.name));
+        let path = plots_dir.join(format!("{name}.png"));
         figures::run_picture(
             &path,
-            &format!("{} {} ({})", plan.name, s.name, x.join(", ")),
+            &format!("{} {name} ({})", plan.name, x.join(", ")),
             &model.params,
             &rec,
             &outcome,
@@ -364,8 +377,38 @@ pub fn run(
             pattern::Settings::default(),
         )?);
     }
-    write("optimum.csv", report::optimum::csv(plan, &strategies))?;
-    let (maps, traces) = pictures(plan, backend, &surfaces, &strategies, &results, dir)?;
+    // Each surface optimum refined on the simulator: the search `optimize
+    // --on simulator` runs, the surface optimum among its starts.
+    let refined: Vec<Strategy> = if plan.refine {
+        plan.objectives
+            .iter()
+            .map(|o| {
+                optimize(
+                    plan,
+                    o,
+                    &surfaces,
+                    &sim,
+                    On::Simulator,
+                    pattern::Settings::default(),
+                )
+            })
+            .collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
+    write(
+        "optimum.csv",
+        report::optimum::csv(plan, &strategies, &refined),
+    )?;
+    let (maps, traces) = pictures(
+        plan,
+        backend,
+        &surfaces,
+        &strategies,
+        &refined,
+        &results,
+        dir,
+    )?;
     let relative =
         |p: &PathBuf| -> String { p.strip_prefix(dir).unwrap_or(p).display().to_string() };
     let png = |p: &&PathBuf| p.extension().is_some_and(|e| e == "png");
@@ -374,7 +417,7 @@ pub fn run(
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
     };
-    let mut md = report::optimum::markdown(plan, &fits, &strategies, &sweep);
+    let mut md = report::optimum::markdown(plan, &fits, &strategies, &refined, &sweep);
     md.push_str(&figures::markdown_section(
         "Strategies over time",
         &format!(
@@ -409,12 +452,13 @@ pub fn run(
     AtomicFile::write(&path, md.as_bytes()).map_err(io(&path))?;
     files.push(path);
     let path = dir.join("report.html");
-    let page = report::html::page(plan, &fits, &strategies, &md);
+    let page = report::html::page(plan, &fits, &strategies, &refined, &md);
     AtomicFile::write(&path, page.as_bytes()).map_err(io(&path))?;
     files.push(path);
     Ok(Written {
         files,
         sweep,
         strategies,
+        refined,
     })
 }

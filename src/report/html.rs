@@ -159,7 +159,12 @@ fn objective(o: &Objective) -> Value {
 
 /// The page's data: factors, surfaces, objectives, the strategies' points
 /// and the design points.
-pub fn data(plan: &SweepPlan, fits: &[Fitted], strategies: &[Strategy]) -> Value {
+pub fn data(
+    plan: &SweepPlan,
+    fits: &[Fitted],
+    strategies: &[Strategy],
+    refined: &[Strategy],
+) -> Value {
     let (points, stride) = strided(plan.points.len());
     let factors: Vec<Value> = plan
         .factors
@@ -174,6 +179,11 @@ pub fn data(plan: &SweepPlan, fits: &[Fitted], strategies: &[Strategy]) -> Value
     let marks: Vec<Value> = strategies
         .iter()
         .map(|s| json!({ "name": s.name, "kind": s.status().name(), "x": s.x }))
+        .chain(
+            refined
+                .iter()
+                .map(|s| json!({ "name": s.name, "kind": "refined", "x": s.x })),
+        )
         .collect();
     json!({
         "sweep": plan.name,
@@ -196,7 +206,13 @@ fn escape(s: &str) -> String {
 
 /// The whole page: the profiler and the explorer over `data`, then
 /// `markdown` (report.md) as HTML.
-pub fn page(plan: &SweepPlan, fits: &[Fitted], strategies: &[Strategy], markdown: &str) -> String {
+pub fn page(
+    plan: &SweepPlan,
+    fits: &[Fitted],
+    strategies: &[Strategy],
+    refined: &[Strategy],
+    markdown: &str,
+) -> String {
     let mut report = String::new();
     pulldown_cmark::html::push_html(
         &mut report,
@@ -204,7 +220,7 @@ pub fn page(plan: &SweepPlan, fits: &[Fitted], strategies: &[Strategy], markdown
     );
     // `</` cannot end the data's script element once written `<\/` (the same
     // string to JSON).
-    let data = data(plan, fits, strategies)
+    let data = data(plan, fits, strategies, refined)
         .to_string()
         .replace("</", "<\\/");
     let title = escape(&plan.name);

@@ -13,6 +13,7 @@ pub mod fit;
 pub mod html;
 pub mod optimum;
 pub mod plot;
+pub mod refine;
 pub mod robust;
 pub mod sensitivity;
 

@@ -205,8 +205,9 @@ pub fn json(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[Column])
 }
 
 /// optimum.csv: per strategy two rows, `surface` (the predictions) and
-/// `simulation`; columns strategy, source, status, value, factors, responses.
-pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
+/// `simulation`, then per refined optimum one row `refined` (its
+/// simulation); columns strategy, source, status, value, factors, responses.
+pub fn csv(plan: &SweepPlan, strategies: &[Strategy], refined: &[Strategy]) -> String {
     let mut out = format!(
         "strategy,source,status,value,{},{}\n",
         plan.factor_names().join(","),
@@ -238,6 +239,22 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy]) -> String {
                 ys.join(",")
             ));
         }
+    }
+    for s in refined {
+        let x: Vec<String> = s.x.iter().map(|v| fmt_float(*v)).collect();
+        let ys: Vec<String> = plan
+            .outputs()
+            .iter()
+            .map(|&r| csv_opt(s.simulated(r)))
+            .collect();
+        out.push_str(&format!(
+            "{},refined,{},{},{},{}\n",
+            s.name,
+            sim_status(s),
+            csv_opt(s.simulated_value),
+            x.join(","),
+            ys.join(",")
+        ));
     }
     out
 }
@@ -286,12 +303,15 @@ fn comparison(
     out
 }
 
-/// report.md: the strategies, the simulated and predicted comparison tables,
-/// and the surface-against-simulation gaps at every optimum.
+/// report.md: the strategies, each optimum refined on the simulator (when
+/// `refined` has them), where the surfaces are not to be trusted and which
+/// optima sit on the box's edge, the simulated and predicted comparison
+/// tables, and the surface-against-simulation gaps at every optimum.
 pub fn markdown(
     plan: &SweepPlan,
     fits: &[Fitted],
     strategies: &[Strategy],
+    refined: &[Strategy],
     sweep: &Summary,
 ) -> String {
     let meta = &sweep.meta;
@@ -345,6 +365,25 @@ pub fn markdown(
         ]);
         out.push_str(&row(&cells));
     }
+    if !refined.is_empty() {
+        out.push_str(&super::refine::section(plan, strategies, refined));
+    }
+    out.push_str(&super::refine::trust(
+        plan,
+        fits,
+        strategies,
+        !refined.is_empty(),
+    ));
+    let optima = strategies
+        .iter()
+        .filter(|s| s.status() == crate::optimize::strategy::StrategyKind::Optimum)
+        .map(|s| (format!("{} (surface optimum)", s.name), s.x.as_slice()))
+        .chain(
+            refined
+                .iter()
+                .map(|s| (format!("{} (refined optimum)", s.name), s.x.as_slice())),
+        );
+    out.push_str(&super::refine::edges(plan, optima));
     out.push_str("\n## Objective values\n\nEvery objective at every strategy, on the surfaces and simulated (the optimised one in bold; a simulation that breaks the objective's response constraints is marked).\n\n");
     let mut head = vec!["strategy".to_string()];
     for o in &plan.objectives {

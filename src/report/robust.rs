@@ -132,6 +132,16 @@ pub fn markdown(plan: &SweepPlan, study: &Study) -> String {
             pm(v, e)
         }));
         out.push_str(&row(&saving));
+        for (what, k) in [("nominal", &c.nominal), ("robust", &c.robust)] {
+            let b = super::refine::at_bounds(plan, &k.x);
+            if !b.is_empty() {
+                let _ = writeln!(
+                    out,
+                    "\nThe {what} optimum sits on the edge of the factor box: {}. The best strategy may lie outside the box the design spans.",
+                    b.join(", ")
+                );
+            }
+        }
     }
     out
 }

@@ -241,6 +241,9 @@ pub struct SweepPlan {
     pub objectives: Vec<Objective>,
     pub baseline: Option<Vec<f64>>,
     pub fit: FitSettings,
+    /// Whether `run` refines each objective's surface optimum on the
+    /// simulator (`[optimize] refine`; default: unless the sweep is robust).
+    pub refine: bool,
     /// The draws of a robust sweep (`[[uncertain]]`, `[robust]`).
     pub robust: Option<Robust>,
     pub spec: SweepSpec,
@@ -399,6 +402,7 @@ impl SweepPlan {
             objectives.push(Objective::resolve(o, &names, &columns)?);
         }
         let plan = SweepPlan {
+            refine: spec.optimize.refine.unwrap_or(robust.is_none()),
             robust,
             name: spec.name.clone(),
             hash,

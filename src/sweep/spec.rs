@@ -35,6 +35,9 @@ pub struct SweepSpec {
     /// How `optimize` and `run` fit the response surfaces.
     #[serde(default)]
     pub fit: FitSpec,
+    /// What `run` does after the surfaces' optima.
+    #[serde(default)]
+    pub optimize: OptimizeSpec,
     /// Uncertain model parameters, drawn at every design point.
     #[serde(default)]
     pub uncertain: Vec<crate::robust::dist::UncertainSpec>,
@@ -96,6 +99,16 @@ pub struct FitSpec {
     /// Hierarchical backward elimination at this level.
     #[serde(default)]
     pub reduce: Option<f64>,
+}
+
+/// `[optimize]`: whether `run` refines each objective's surface optimum on
+/// the simulator (default: yes for a nominal sweep; no for a robust one,
+/// where every point of the search costs M runs).
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizeSpec {
+    #[serde(default)]
+    pub refine: Option<bool>,
 }
 
 impl Default for FitSpec {

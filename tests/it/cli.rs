@@ -253,3 +253,58 @@ fn an_output_that_is_a_folder_is_named_once() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--points"), "{}", stderr(&o));
 }
+
+/// Every `shiftsweep` (or `cargo run --release --`) command in the shell
+/// blocks of README.md, docs/PERFORMANCE.md and docs/ACCURACY.md parses:
+/// run with `--help` appended, each exits 0, where an unknown command, an
+/// unknown flag or a bad value before it exits 2. The guide cannot drift
+/// from the CLI.
+#[test]
+fn every_command_in_the_guide_parses() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut checked = 0;
+    for doc in ["README.md", "docs/PERFORMANCE.md", "docs/ACCURACY.md"] {
+        let text = std::fs::read_to_string(root.join(doc)).unwrap();
+        let mut in_sh = false;
+        let mut line = String::new();
+        for raw in text.lines() {
+            if raw.starts_with("```") {
+                in_sh = raw == "```sh";
+                continue;
+            }
+            if !in_sh {
+                continue;
+            }
+            line.push_str(raw.split(" #").next().unwrap().trim_start_matches('#'));
+            if line.ends_with('\\') {
+                line.pop();
+                continue;
+            }
+            for command in std::mem::take(&mut line).split("&&") {
+                let command = command.split(['>', '|']).next().unwrap();
+                let words = shlex::split(command).unwrap_or_default();
+                let words: Vec<&str> = words
+                    .iter()
+                    .map(String::as_str)
+                    .skip_while(|w| w.contains('=') || *w == "time")
+                    .collect();
+                let args: Vec<&str> = match words.as_slice() {
+                    ["shiftsweep", rest @ ..] => rest.to_vec(),
+                    ["cargo", "run", "--release", "--", rest @ ..] => rest.to_vec(),
+                    _ => continue,
+                };
+                let mut with_help = args.clone();
+                with_help.push("--help");
+                let o = shiftsweep(&with_help);
+                assert!(
+                    o.status.success(),
+                    "{doc}: `shiftsweep {}` does not parse: {}",
+                    args.join(" "),
+                    stderr(&o)
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 25, "only {checked} commands found");
+}

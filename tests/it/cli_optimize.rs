@@ -158,6 +158,15 @@ fn run_without_a_spec_runs_both_paper_pipelines() {
         &["Ha", "Hb", "Ha-lift"],
     );
     check_pipeline(&dir.path().join("paper-downshift-bbd"), &["La", "Lb"]);
+    // The upshift's Ha optimum is the box's corner: the report says so.
+    let report =
+        std::fs::read_to_string(dir.path().join("paper-upshift-bbd/report.md")).unwrap();
+    assert!(
+        report.contains(
+            "**Ha (surface optimum)** sits on the edge of the factor box: tha at its upper bound 18, thb at its lower bound 12, thc at its upper bound 12."
+        ),
+        "{report}"
+    );
     let out = String::from_utf8_lossy(&o.stdout);
     for name in ["Ha", "Hb", "Ha-lift", "La", "Lb"] {
         assert!(out.contains(&format!(" {name} ")), "{out}");
@@ -466,4 +475,78 @@ fn bad_objectives_exit_2_and_name_the_file_and_key() {
         "{}",
         stderr(&o)
     );
+}
+
+/// The cells of optimum.csv's row for `strategy` and `source`.
+fn optimum_row(csv: &str, strategy: &str, source: &str) -> Vec<String> {
+    csv.lines()
+        .find(|l| l.starts_with(&format!("{strategy},{source},")))
+        .unwrap_or_else(|| panic!("no {strategy},{source} in\n{csv}"))
+        .split(',')
+        .map(String::from)
+        .collect()
+}
+
+/// On the shipped downshift pipeline, whose reduced surfaces are poor away
+/// from the design points, `run` refines La on the simulator: no worse than
+/// the surface optimum simulated, and the very point and value that
+/// `optimize --on simulator` finds from the same data (same backend and
+/// precision); report.md names it and what refining gained. With
+/// `[optimize] refine = false` there is no refined row or section and the
+/// rest of optimum.csv is unchanged.
+#[test]
+fn run_refines_each_optimum_on_the_simulator() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = root("sweeps/paper-downshift-bbd.toml");
+    let out = dir.path().join("down");
+    crate::common::on_cpu("run", &spec, "--out-dir", &out);
+    let csv = std::fs::read_to_string(out.join("optimum.csv")).unwrap();
+    let surface = optimum_row(&csv, "La", "simulation");
+    let refined = optimum_row(&csv, "La", "refined");
+    let value = |r: &[String]| -> f64 { r[3].parse().unwrap() };
+    assert!(
+        value(&refined) <= value(&surface),
+        "refined {} against the surface optimum's {}",
+        value(&refined),
+        value(&surface)
+    );
+    let j = optimize_json(
+        &spec,
+        &[
+            "--data",
+            out.join("results.csv").to_str().unwrap(),
+            "--objective",
+            "La",
+            "--on",
+            "simulator",
+            "--precision",
+            "f32",
+            "--backend",
+            "cpu",
+        ],
+    );
+    assert_eq!(j["value"].as_f64().unwrap(), value(&refined));
+    for (k, name) in ["tla", "tlb", "tlc"].iter().enumerate() {
+        let x: f64 = refined[4 + k].parse().unwrap();
+        assert_eq!(j["x"][name].as_f64().unwrap(), x, "{name}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Refined on the simulator"), "{report}");
+    assert!(
+        report.lines().any(|l| l.starts_with("| La | ")),
+        "La's refined row"
+    );
+
+    let text = std::fs::read_to_string(&spec).unwrap() + "\n[optimize]\nrefine = false\n";
+    let off = dir.path().join("off.toml");
+    std::fs::write(&off, text).unwrap();
+    let out_off = dir.path().join("off");
+    crate::common::on_cpu("run", &off, "--out-dir", &out_off);
+    let csv_off = std::fs::read_to_string(out_off.join("optimum.csv")).unwrap();
+    let without: Vec<&str> = csv.lines().filter(|l| !l.contains(",refined,")).collect();
+    assert_eq!(csv_off.lines().collect::<Vec<_>>(), without);
+    let report_off = std::fs::read_to_string(out_off.join("report.md")).unwrap();
+    assert!(!report_off.contains("Refined on the simulator"));
+    assert!(!out_off.join("plots/La-refined.png").exists());
+    assert!(out.join("plots/La-refined.png").exists());
 }

@@ -2,7 +2,7 @@
 //! integrator (`lockstep::dispatch::avx2_*`: the step loop, its event passes,
 //! their RK4 and Illinois iteration) hold no masked store. AMD's Zen 1–3 run
 //! `vmaskmovps/pd` and `vpmaskmovd/q` in microcode (14 cycles each on the
-//! 2-core EPYC of README's figures, against 1.5 for a plain store), and
+//! 2-core EPYC of docs/PERFORMANCE.md's figures, against 1.5 for a plain store), and
 //! LLVM 22 folds an accumulator's load, select and store into one unless
 //! `lanes::store` writes it. Read from the command-line binary with objdump
 //! (binutils, which the Rust toolchain links with).

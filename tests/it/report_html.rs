@@ -20,7 +20,7 @@ use crate::common::{on_cpu, stderr};
 const AGREE: f64 = 1e-9;
 
 /// Whether the browser tests must find Chromium (`SHIFTSWEEP_REQUIRE_BROWSER=1`,
-/// set by the README's test command, where `.ci/run` installs it).
+/// set by `.ci/run`, which installs it).
 fn require_browser() -> bool {
     std::env::var("SHIFTSWEEP_REQUIRE_BROWSER").is_ok_and(|v| v == "1")
 }
