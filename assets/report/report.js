@@ -281,13 +281,28 @@
   const cells = []; // { svg, j, draw }
   const readouts = []; // redraws of the readouts
 
+  /** A dragged value on a grid of a thousandth of the factor's range, so
+   *  the boxes and the link read 16.53, not 16.530612244897958. */
+  function snap(f, v) {
+    const step = Math.pow(10, Math.floor(Math.log10((f.high - f.low) / 1000)));
+    const x = Math.round(v / step) * step;
+    return Math.min(Math.max(Number(x.toPrecision(12)), f.low), f.high);
+  }
+
+  /** Sets an attribute to a number's shortest text, or removes it where
+   *  there is no number (the page never shows NaN). */
+  function number(e, name, v) {
+    if (Number.isFinite(v)) e.setAttribute(name, String(v));
+    else e.removeAttribute(name);
+  }
+
   function dragging(svg, j) {
     let down = false;
     const set = (e) => {
       const box = svg.getBoundingClientRect();
       const t = (e.clientX - box.left - (PAD * box.width) / CW) / (box.width * (1 - (2 * PAD) / CW));
       const f = F[j];
-      current[j] = Math.min(Math.max(f.low + t * (f.high - f.low), f.low), f.high);
+      current[j] = snap(f, f.low + t * (f.high - f.low));
       update(true);
     };
     svg.addEventListener("pointerdown", (e) => {
@@ -317,10 +332,10 @@
         out.removeAttribute("data-value");
         out.textContent = `no surface: ${r.error}`;
       } else {
-        out.setAttribute("data-value", String(p.value));
+        number(out, "data-value", p.value);
         if (p.low95 !== undefined) {
-          out.setAttribute("data-low95", String(p.low95));
-          out.setAttribute("data-high95", String(p.high95));
+          number(out, "data-low95", p.low95);
+          number(out, "data-high95", p.high95);
           out.textContent = `${fmt(p.value)}  [${fmt(p.low95)}, ${fmt(p.high95)}]`;
         } else {
           out.textContent = `${fmt(p.value)}  (${r.kind === "constant" ? "constant" : "no residual error: no interval"})`;
@@ -358,14 +373,14 @@
     readouts.push(() => {
       const v = objective(o, current);
       const ok = feasible(o, current);
-      out.setAttribute("data-value", String(v.value));
+      number(out, "data-value", v.value);
       out.setAttribute("data-feasible", String(ok));
       out.textContent = `${fmt(v.value)}${ok ? "" : "  (breaks a constraint)"}`;
       terms.textContent = "";
       o.terms.forEach((t, i) => {
         if (o.goal === "desirability") {
           const d = html("div", { "data-desirability": t.response }, terms, `d(${t.response}) = ${fmt(v.terms[i])}`);
-          d.setAttribute("data-value", String(v.terms[i]));
+          number(d, "data-value", v.terms[i]);
         }
       });
       const curves = F.map((_, j) => along(j).map((x) => objective(o, at(j, x))));
@@ -544,8 +559,8 @@
       const u = ((e.clientX - box.left) * (W / box.width) - ML) / SIZE;
       const v = 1 - ((e.clientY - box.top) * (H / box.height) - MT) / SIZE;
       if (u < 0 || u > 1 || v < 0 || v > 1) return;
-      current[jx] = F[jx].low + u * (F[jx].high - F[jx].low);
-      current[jy] = F[jy].low + v * (F[jy].high - F[jy].low);
+      current[jx] = snap(F[jx], F[jx].low + u * (F[jx].high - F[jx].low));
+      current[jy] = snap(F[jy], F[jy].low + v * (F[jy].high - F[jy].low));
       update(true);
     });
 

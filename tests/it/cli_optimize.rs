@@ -159,8 +159,7 @@ fn run_without_a_spec_runs_both_paper_pipelines() {
     );
     check_pipeline(&dir.path().join("paper-downshift-bbd"), &["La", "Lb"]);
     // The upshift's Ha optimum is the box's corner: the report says so.
-    let report =
-        std::fs::read_to_string(dir.path().join("paper-upshift-bbd/report.md")).unwrap();
+    let report = std::fs::read_to_string(dir.path().join("paper-upshift-bbd/report.md")).unwrap();
     assert!(
         report.contains(
             "**Ha (surface optimum)** sits on the edge of the factor box: tha at its upper bound 18, thb at its lower bound 12, thc at its upper bound 12."

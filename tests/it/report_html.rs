@@ -306,3 +306,42 @@ fn the_page_needs_nothing_but_its_folder() {
     );
     assert!(!page.contains("<link"), "no external style sheet");
 }
+
+/// A drag in the first cell (tha) from a quarter to three quarters of its
+/// width, as pointer events: tha moves to where the pointer is on the cell's
+/// axis, 15 + 3·(0.75·190 − 6)/178 = 17.3006 (the cell is 190 wide with 6 of
+/// padding a side), on the thousandth grid of its range, 17.301; the box, the
+/// link and every prediction follow.
+#[test]
+fn dragging_a_cell_moves_the_point_and_the_link() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let up = shipped("paper-upshift-bbd.toml");
+    run(&up, dir.path());
+    let page = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    let drag = r#"<script>
+const svg = document.querySelector("svg.cell");
+const b = svg.getBoundingClientRect();
+const ev = (t, x) => svg.dispatchEvent(new PointerEvent(t, { clientX: x, clientY: b.top + 10, pointerId: 1, bubbles: true }));
+ev("pointerdown", b.left + 0.25 * b.width);
+ev("pointermove", b.left + 0.75 * b.width);
+ev("pointerup", b.left + 0.75 * b.width);
+document.body.setAttribute("data-hash", location.hash);
+</script>
+</body>"#;
+    let dragged = dir.path().join("dragged.html");
+    std::fs::write(&dragged, page.replace("</body>", drag)).unwrap();
+    let full = dom(&browser, &dragged, "");
+    let d = visible(&full);
+    let hash = elements(d, "data-hash").into_keys().next().unwrap();
+    let tha: f64 = elements(d, "data-factor")["tha"]["value"].parse().unwrap();
+    assert_eq!(tha, 17.301);
+    assert_eq!(hash, format!("#tha={tha}&thb=12.5&thc=10.5"));
+    let plan = SweepPlan::load(&up).unwrap();
+    let fits = pipeline::fit_all(&plan, &dir.path().join("results.csv")).unwrap();
+    let shown = elements(d, "data-prediction");
+    for f in &fits {
+        let p = f.prediction(&[tha, 12.5, 10.5]).unwrap();
+        close(&shown[&f.response.name()]["data-value"], p.value, "dragged");
+    }
+}
