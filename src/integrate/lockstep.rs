@@ -1100,14 +1100,16 @@ impl<E: Element, const W: usize> Group<E, W> {
     #[inline(always)]
     fn crossed(r: &Regime<E, W>, g1: &[P<E, W>; GUARDS]) -> [Mask<E, W>; GUARDS] {
         let strict = Self::strict(r);
-        // Plain loops, not `array::from_fn` or `map`, on the step's path:
-        // their closures were left out of line (a call per guard per step,
-        // built for the baseline).
-        let mut out = [Mask::splat(false); GUARDS];
-        for i in 0..GUARDS {
-            out[i] = Self::ended(g1[i], strict[i]);
-        }
-        out
+        // One call per guard, written out: as a loop over the guards (each a
+        // compare per lane) LLVM vectorised the 16-lane f32 build across the
+        // three guards instead of the lanes, with 32 gathers and 32 scatters
+        // a step (`tests/it/codegen.rs`); not `array::from_fn` or `map`
+        // either, whose closures were left out of line.
+        [
+            Self::ended(g1[0], strict[0]),
+            Self::ended(g1[1], strict[1]),
+            Self::ended(g1[2], strict[2]),
+        ]
     }
 
     /// Whether step k lies outside both shifts' busy spans in every lane
