@@ -9,7 +9,7 @@ use shiftsweep::robust::column::Column;
 use shiftsweep::rsm::{self, ModelChoice, Order, data::Data};
 
 use super::args::{out_file, print_json, unit_interval, write};
-use super::{Failure, Within};
+use super::{Failure, Within, usage};
 
 #[derive(Clone, Copy, ValueEnum)]
 enum ModelArg {
@@ -58,6 +58,33 @@ pub struct Args {
     /// Writes the coefficients as CSV (term, coef_actual, coef_coded, se, t, p).
     #[arg(long, value_name = "FILE.csv")]
     surface: Option<PathBuf>,
+    /// Predicts at a point: the fitted mean with its 95 % confidence interval
+    /// and the 95 % prediction interval of one new run; factors not named
+    /// sit at the middle of their coding range.
+    #[arg(long, value_delimiter = ',', value_name = "FACTOR=VALUE")]
+    at: Vec<String>,
+}
+
+/// The point `--at` names, in actual units: each factor at the middle of its
+/// coding range unless given.
+fn point(data: &Data, at: &[String]) -> Result<Vec<f64>, Failure> {
+    let mut x: Vec<f64> = data.coding.iter().map(|c| c.mid()).collect();
+    for item in at {
+        let Some((name, value)) = item.split_once('=') else {
+            return usage!("--at: `{item}` is not FACTOR=VALUE");
+        };
+        let Some(j) = data.factors.iter().position(|f| f == name.trim()) else {
+            return usage!(
+                "--at: `{name}` is not among the factors ({})",
+                data.factors.join(", ")
+            );
+        };
+        match value.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => x[j] = v,
+            _ => return usage!("--at: {name} = `{value}` is not a number"),
+        }
+    }
+    Ok(x)
 }
 
 pub fn run(args: &Args) -> Result<(), Failure> {
@@ -67,6 +94,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         &args.response,
         args.include_failed,
     )?;
+    let at = (!args.at.is_empty())
+        .then(|| point(&data, &args.at))
+        .transpose()?;
     let analysis = rsm::analyse(&data, args.model.into(), args.reduce).map_err(|error| Within {
         context: format!("{}: {}", args.data.display(), args.response),
         error,
@@ -100,10 +130,26 @@ pub fn run(args: &Args) -> Result<(), Failure> {
             report::fit::surface_csv(&analysis).as_bytes(),
         )?;
     }
+    let prediction = at.map(|x| {
+        let xc: Vec<f64> = data
+            .coding
+            .iter()
+            .zip(&x)
+            .map(|(c, v)| c.code(*v))
+            .collect();
+        (x, analysis.predict_coded(&xc))
+    });
     if args.json {
-        print_json(&report::fit::json(&analysis, &subject))
+        let mut v = report::fit::json(&analysis, &subject);
+        if let Some((x, p)) = &prediction {
+            v["prediction"] = report::fit::prediction_json(&data.factors, x, p);
+        }
+        print_json(&v)
     } else {
         print!("{}", report::fit::table(&analysis, &subject));
+        if let Some((x, p)) = &prediction {
+            print!("{}", report::fit::prediction_text(&data.factors, x, p));
+        }
         Ok(())
     }
 }

@@ -5,9 +5,9 @@
 use serde_json::{Map, Value, json};
 
 use crate::optimize::surrogate::Fitted;
-use crate::rsm::Analysis;
 use crate::rsm::anova::Source;
 use crate::rsm::data::Data;
+use crate::rsm::{Analysis, Prediction};
 use crate::sweep::SweepPlan;
 
 use super::{aligned, fmt_float, opt, sig};
@@ -354,4 +354,41 @@ pub fn anova_md(plan: &SweepPlan, fits: &[Fitted]) -> String {
         }
     }
     out
+}
+
+/// `fit --at`'s prediction as JSON: the point, the fitted mean, its 95 %
+/// confidence interval and the 95 % prediction interval of one new run
+/// (null where the fit has no residual mean square).
+pub fn prediction_json(factors: &[String], x: &[f64], p: &Prediction) -> Value {
+    let at: Map<String, Value> = factors
+        .iter()
+        .zip(x)
+        .map(|(f, v)| (f.clone(), json!(v)))
+        .collect();
+    json!({
+        "at": at,
+        "value": p.value,
+        "mean95": p.mean95.map(|(lo, hi)| [lo, hi]),
+        "new95": p.new95.map(|(lo, hi)| [lo, hi]),
+    })
+}
+
+/// `fit --at`'s prediction as text.
+pub fn prediction_text(factors: &[String], x: &[f64], p: &Prediction) -> String {
+    let at: Vec<String> = factors
+        .iter()
+        .zip(x)
+        .map(|(f, v)| format!("{f} = {}", super::short(*v)))
+        .collect();
+    let interval = |i: Option<(f64, f64)>| match i {
+        Some((lo, hi)) => format!("[{}, {}]", sig(lo, 6), sig(hi, 6)),
+        None => "— (no residual error)".into(),
+    };
+    format!(
+        "\nPrediction at {}: {}\n  95 % confidence interval of the mean: {}\n  95 % prediction interval of one new run: {}\n",
+        at.join(", "),
+        sig(p.value, 6),
+        interval(p.mean95),
+        interval(p.new95)
+    )
 }

@@ -236,3 +236,66 @@ fn fit_codes_a_sweep_by_its_factor_bounds() {
         "pure error is zero (the replicates agree exactly)"
     );
 }
+
+/// `fit --at` on the seed's Box–Behnken design at its centre, in closed
+/// form: the quadratic's fitted mean there is the mean of the five centre
+/// runs (b₀ = ȳ_centre on a BBD, so x₀ᵀ(XᵀX)⁻¹x₀ = 1/5), its 95 % confidence
+/// interval ± t(0.975, 7)·√(MSE/5) and one new run's ± t·√(MSE·(1 + 1/5)).
+/// A factor it does not know, or a value that is no number, exits 2.
+#[test]
+fn fit_predicts_at_a_point_with_its_intervals() {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    let data = seed_up();
+    let d = data.to_str().unwrap();
+    let args = ["fit", d, "--factors", "tha,thb,thc", "--response", "dT_out"];
+    let mut with_at = args.to_vec();
+    with_at.extend(["--at", "tha=16.5,thb=12.5", "--json"]);
+    let o = shiftsweep(&with_at);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let p = &v["prediction"];
+    assert_eq!(p["at"]["thc"], 10.5, "thc at the middle of its range");
+    let text = std::fs::read_to_string(&data).unwrap();
+    let centre: Vec<f64> = text
+        .lines()
+        .filter(|l| l.contains(",16.5,12.5,10.5,"))
+        .map(|l| l.split(',').nth(8).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(centre.len(), 5);
+    let mean = centre.iter().sum::<f64>() / 5.0;
+    let value = p["value"].as_f64().unwrap();
+    assert!(
+        (value - mean).abs() <= 1e-9 * mean,
+        "{value} against {mean}"
+    );
+    let mse = v["residual"]["ms"].as_f64().unwrap();
+    let df = v["residual"]["df"].as_f64().unwrap();
+    let t = StudentsT::new(0.0, 1.0, df).unwrap().inverse_cdf(0.975);
+    for (key, h) in [("mean95", 0.2), ("new95", 1.2)] {
+        let half = 0.5 * (p[key][1].as_f64().unwrap() - p[key][0].as_f64().unwrap());
+        let want = t * (mse * h).sqrt();
+        assert!(
+            (half - want).abs() <= 1e-9 * want,
+            "{key}: {half} against {want}"
+        );
+    }
+    let mut plain = args.to_vec();
+    plain.extend(["--at", "tha=16.5,thb=12.5"]);
+    let o = shiftsweep(&plain);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("Prediction at tha = 16.5, thb = 12.5, thc = 10.5:"),
+        "{out}"
+    );
+    for (bad, says) in [
+        ("thx=1", "`thx` is not among the factors"),
+        ("tha=fast", "is not a number"),
+        ("tha", "is not FACTOR=VALUE"),
+    ] {
+        let mut all = args.to_vec();
+        all.extend(["--at", bad]);
+        let o = shiftsweep(&all);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(stderr(&o).contains(says), "{bad}: {}", stderr(&o));
+    }
+}
