@@ -7,6 +7,7 @@ use clap::ValueEnum;
 use shiftsweep::report;
 use shiftsweep::robust::column::Column;
 use shiftsweep::rsm::{self, ModelChoice, Order, data::Data};
+use shiftsweep::sweep::Coding;
 
 use super::args::{out_file, print_json, unit_interval, write};
 use super::{Failure, Within, usage};
@@ -131,13 +132,8 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         )?;
     }
     let prediction = at.map(|x| {
-        let xc: Vec<f64> = data
-            .coding
-            .iter()
-            .zip(&x)
-            .map(|(c, v)| c.code(*v))
-            .collect();
-        (x, analysis.predict_coded(&xc))
+        let p = analysis.predict_coded(&Coding::code_point(&data.coding, &x));
+        (x, p)
     });
     if args.json {
         let mut v = report::fit::json(&analysis, &subject);

@@ -25,10 +25,7 @@ impl Surface {
     /// The prediction at `x` (actual units).
     pub fn predict(&self, x: &[f64]) -> f64 {
         match self {
-            Surface::Fitted { fit, coding } => {
-                let xc: Vec<f64> = coding.iter().zip(x).map(|(c, v)| c.code(*v)).collect();
-                fit.predict_coded(&xc)
-            }
+            Surface::Fitted { fit, coding } => fit.predict_coded(&Coding::code_point(coding, x)),
             Surface::Constant(v) => *v,
         }
     }
@@ -57,16 +54,7 @@ impl Fitted {
     /// is a surface (a constant one has none).
     pub fn prediction(&self, x: &[f64]) -> Option<Prediction> {
         match &self.analysis {
-            Ok(a) => {
-                let xc: Vec<f64> = self
-                    .data
-                    .coding
-                    .iter()
-                    .zip(x)
-                    .map(|(c, v)| c.code(*v))
-                    .collect();
-                Some(a.predict_coded(&xc))
-            }
+            Ok(a) => Some(a.predict_coded(&Coding::code_point(&self.data.coding, x))),
             Err(FitError::ConstantResponse { value }) => Some(Prediction {
                 value: *value,
                 mean95: None,

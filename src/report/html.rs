@@ -159,12 +159,7 @@ fn objective(o: &Objective) -> Value {
 
 /// The page's data: factors, surfaces, objectives, the strategies' points
 /// and the design points.
-pub fn data(
-    plan: &SweepPlan,
-    fits: &[Fitted],
-    strategies: &[Strategy],
-    refined: &[Strategy],
-) -> Value {
+fn data(plan: &SweepPlan, fits: &[Fitted], strategies: &[Strategy], refined: &[Strategy]) -> Value {
     let (points, stride) = strided(plan.points.len());
     let factors: Vec<Value> = plan
         .factors

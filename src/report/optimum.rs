@@ -19,7 +19,7 @@ use crate::sweep::run::Summary;
 const DIGITS: usize = 6;
 
 /// `DIGITS` significant digits.
-fn six(x: f64) -> String {
+pub(super) fn six(x: f64) -> String {
     sig(x, DIGITS)
 }
 
@@ -259,7 +259,6 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy], refined: &[Strategy]) -> S
     out
 }
 
-/// A Markdown table row.
 /// A Markdown table row.
 pub fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))

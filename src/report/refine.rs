@@ -4,18 +4,13 @@
 //! misses the simulation at its own optimum by more than the fit's 95 %
 //! prediction interval, and the optima that sit on the factor box's edge.
 
-use super::{opt, sig};
+use super::opt;
+use super::optimum::{row, six};
 use crate::optimize::strategy::{Strategy, StrategyKind};
 use crate::optimize::surrogate::Fitted;
 use crate::report::short;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::{Goal, Objective};
-
-const DIGITS: usize = 6;
-
-fn six(v: f64) -> String {
-    sig(v, DIGITS)
-}
 
 /// `tha = 18, thb = 12, thc = 12`.
 fn at(plan: &SweepPlan, x: &[f64]) -> String {
@@ -46,7 +41,7 @@ pub fn section(plan: &SweepPlan, surface: &[Strategy], refined: &[Strategy]) -> 
         "\n## Refined on the simulator\n\n\
          Each objective's surface optimum refined on the simulator itself (the batched pattern search of `optimize --on simulator`, the surface optimum among its starts, the same constraints). The surface gap is the objective on the surfaces less simulated.\n\n",
     );
-    out.push_str(&super::optimum::row(&[
+    out.push_str(&row(&[
         "objective".into(),
         "surface optimum".into(),
         "simulated".into(),
@@ -56,7 +51,7 @@ pub fn section(plan: &SweepPlan, surface: &[Strategy], refined: &[Strategy]) -> 
         "surface gap at the surface optimum".into(),
         "at the refined optimum".into(),
     ]));
-    out.push_str(&super::optimum::row(&vec!["---".to_string(); 8]));
+    out.push_str(&row(&vec!["---".to_string(); 8]));
     for r in refined {
         let Some(o) = plan.objectives.iter().find(|o| o.name == r.name) else {
             continue;
@@ -71,7 +66,7 @@ pub fn section(plan: &SweepPlan, surface: &[Strategy], refined: &[Strategy]) -> 
             }
             _ => "—".into(),
         };
-        out.push_str(&super::optimum::row(&[
+        out.push_str(&row(&[
             o.name.clone(),
             at(plan, &s.x),
             opt(s.simulated_value, six),

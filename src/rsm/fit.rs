@@ -50,7 +50,9 @@ pub struct Fit {
     pub terms: Vec<Term>,
     /// Coefficients in coded units.
     pub coef: Vec<f64>,
-    /// [(XᵀX)⁻¹]ⱼⱼ, as the squared row norms of R⁻¹.
+    /// [(XᵀX)⁻¹]ⱼⱼ, as the squared row norms of R⁻¹ (the ANOVA's standard
+    /// errors and F tests use this form, not `xtx_inv`'s diagonal, whose sums
+    /// round differently).
     pub xtx_inv_diag: Vec<f64>,
     /// (XᵀX)⁻¹ = R⁻¹R⁻ᵀ, p×p row-major: the coefficients' covariance over
     /// σ², for the variance x₀ᵀ(XᵀX)⁻¹x₀·σ² of the fitted mean at x₀.

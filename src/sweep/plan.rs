@@ -199,6 +199,11 @@ impl Coding {
         (x - self.mid()) / self.half()
     }
 
+    /// A point in actual units coded factor by factor.
+    pub fn code_point(coding: &[Coding], x: &[f64]) -> Vec<f64> {
+        coding.iter().zip(x).map(|(c, v)| c.code(*v)).collect()
+    }
+
     /// Coded c ∈ [−1, 1] to actual units; the ends and the centre map exactly.
     pub fn decode(&self, c: f64) -> f64 {
         if c == -1.0 {

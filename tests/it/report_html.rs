@@ -175,6 +175,18 @@ fn run(spec: &Path, out: &Path) {
     on_cpu("run", spec, "--out-dir", out);
 }
 
+/// The shipped upshift pipeline's output folder, run once for the tests
+/// that only read it (in Cargo's scratch folder for integration tests).
+fn upshift() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report_html-upshift");
+        let _ = std::fs::remove_dir_all(&dir);
+        run(&shipped("paper-upshift-bbd.toml"), &dir);
+        dir
+    })
+}
+
 fn shipped(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("sweeps")
@@ -259,10 +271,7 @@ fn a_cubic_and_a_robust_sweeps_pages_agree_with_their_fits() {
 #[test]
 fn a_bad_fragment_is_said_on_the_page() {
     let Some(browser) = chromium() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let up = shipped("paper-upshift-bbd.toml");
-    run(&up, dir.path());
-    let page = dir.path().join("report.html");
+    let page = upshift().join("report.html");
     for (fragment, kind) in [
         ("thx=1", "unknown-factor"),
         ("tha=99", "out-of-bounds"),
@@ -284,10 +293,8 @@ fn a_bad_fragment_is_said_on_the_page() {
 /// or `href`, every relative picture present.
 #[test]
 fn the_page_needs_nothing_but_its_folder() {
-    let dir = tempfile::tempdir().unwrap();
-    let up = shipped("paper-upshift-bbd.toml");
-    run(&up, dir.path());
-    let page = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    let dir = upshift();
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
     let mut pictures = 0;
     for attr in ["src=\"", "href=\""] {
         for (i, _) in page.match_indices(attr) {
@@ -295,7 +302,7 @@ fn the_page_needs_nothing_but_its_folder() {
             let target = &rest[..rest.find('"').unwrap()];
             assert!(!target.contains("http"), "{attr}{target}");
             if attr == "src=\"" {
-                assert!(dir.path().join(target).is_file(), "{target} missing");
+                assert!(dir.join(target).is_file(), "{target} missing");
                 pictures += 1;
             }
         }
@@ -316,9 +323,7 @@ fn the_page_needs_nothing_but_its_folder() {
 fn dragging_a_cell_moves_the_point_and_the_link() {
     let Some(browser) = chromium() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let up = shipped("paper-upshift-bbd.toml");
-    run(&up, dir.path());
-    let page = std::fs::read_to_string(dir.path().join("report.html")).unwrap();
+    let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
     let drag = r#"<script>
 const svg = document.querySelector("svg.cell");
 const b = svg.getBoundingClientRect();
@@ -337,8 +342,8 @@ document.body.setAttribute("data-hash", location.hash);
     let tha: f64 = elements(d, "data-factor")["tha"]["value"].parse().unwrap();
     assert_eq!(tha, 17.301);
     assert_eq!(hash, format!("#tha={tha}&thb=12.5&thc=10.5"));
-    let plan = SweepPlan::load(&up).unwrap();
-    let fits = pipeline::fit_all(&plan, &dir.path().join("results.csv")).unwrap();
+    let plan = SweepPlan::load(&shipped("paper-upshift-bbd.toml")).unwrap();
+    let fits = pipeline::fit_all(&plan, &upshift().join("results.csv")).unwrap();
     let shown = elements(d, "data-prediction");
     for f in &fits {
         let p = f.prediction(&[tha, 12.5, 10.5]).unwrap();
