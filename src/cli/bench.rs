@@ -119,6 +119,9 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         eprintln!("bench: {}", runs_line(&plan.name, runs, b.as_ref()));
         let record = Record::of(&plan.responses);
         let t = bench::time(b.as_ref(), &models, &record, args.repeat, &|_| {})?;
+        if let Some(r) = t.rates {
+            eprintln!("bench: processor before it: {}", r.line());
+        }
         if args.repeat == 1 {
             eprintln!(
                 "bench: {}: {:.3} s, {:.0} runs/s, {:.3e} steps/s",

@@ -59,8 +59,8 @@ pub fn validation_table(v: &Validation) -> String {
     out
 }
 
-/// One row per backend: runs/s (the median repetition's and the best) and
-/// RK4 lane-steps/s (the median's).
+/// One row per backend: runs/s (the median repetition's and the best), RK4
+/// lane-steps/s (the median's) and the clock read before it.
 pub fn bench_table(t: &[Timing]) -> String {
     let mut rows = vec![vec![
         "backend".to_string(),
@@ -71,6 +71,7 @@ pub fn bench_table(t: &[Timing]) -> String {
         "best".into(),
         "steps/s".into(),
         "compile s".into(),
+        "GHz".into(),
         "device".into(),
     ]];
     for x in t {
@@ -83,6 +84,8 @@ pub fn bench_table(t: &[Timing]) -> String {
             format!("{:.0}", x.best_runs_per_s),
             format!("{:.3e}", x.steps_per_s),
             format!("{:.3}", x.compile_s),
+            x.rates
+                .map_or("-".into(), |r| format!("{:.2}", r.clock_ghz)),
             x.adapter.clone(),
         ]);
     }

@@ -33,7 +33,7 @@ impl Recording {
     }
 
     pub fn sample(&mut self, k: usize, s: &[f64; sig::N]) {
-        if k % self.every == 0 {
+        if k.is_multiple_of(self.every) {
             self.t.push(grid_time(k, self.dt));
             self.signals.push(*s);
         }

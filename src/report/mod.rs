@@ -143,7 +143,7 @@ impl TraceWriter {
     }
 
     pub fn sample(&mut self, k: usize, signals: &[f64]) {
-        if self.error.is_some() || (k % self.every != 0 && k != self.last) {
+        if self.error.is_some() || (!k.is_multiple_of(self.every) && k != self.last) {
             return;
         }
         let mut line = fmt_float(crate::metrics::grid_time(k, self.dt));

@@ -264,6 +264,28 @@ fn bench_reports_both_backends() {
             assert!(v.is_finite() && v > 0.0, "{key} = {v} in {r}");
         }
         assert!(!r["adapter"].as_str().unwrap_or("").is_empty(), "{r}");
+        // The processor's clock and vector rates, read before the row's
+        // repetitions (x86_64; `null` elsewhere).
+        let rates = &r["rates"];
+        if cfg!(target_arch = "x86_64") {
+            let ghz = rates["clock_ghz"].as_f64().unwrap();
+            assert!(ghz > 0.0 && ghz.is_finite(), "{r}");
+            for key in ["fma_256", "fma_512", "store_256", "store_512"] {
+                assert!(
+                    rates[key].is_null() || rates[key].as_f64().unwrap() > 0.0,
+                    "{r}"
+                );
+            }
+        } else {
+            assert!(rates.is_null(), "{r}");
+        }
+    }
+    if cfg!(target_arch = "x86_64") {
+        assert!(
+            stderr(&o).contains("bench: processor before it: clock "),
+            "{}",
+            stderr(&o)
+        );
     }
     assert!(require_gpu() <= (names.len() == 2));
     let o = shiftsweep(&["bench", "--runs", "0"]);

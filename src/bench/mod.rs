@@ -1,7 +1,11 @@
 //! `bench`: the throughput of backends on one plan, in runs per second and RK4
 //! lane-steps per second (runs × steps / wall time), over one or more timed
 //! repetitions: on a shared machine whose load changes from second to second
-//! the median and the best of several say more than any one.
+//! the median and the best of several say more than any one. Each timing
+//! carries the processor's clock and vector rates, read just before it
+//! ([`rates`]).
+
+pub mod rates;
 
 use std::time::Instant;
 
@@ -42,6 +46,9 @@ pub struct Timing {
     /// Seconds the backend spent compiling its kernels, in the warm-up and
     /// never in the walls ([`Backend::compile_s`]; 0 on the CPU).
     pub compile_s: f64,
+    /// The processor's clock and vector rates, read after the warm-up and
+    /// before the repetitions (`None` off x86_64).
+    pub rates: Option<rates::Rates>,
 }
 
 /// Times `backend` on `models` recording `record` (as a sweep does),
@@ -57,6 +64,7 @@ pub fn time(
     let compiled = backend.compile_s();
     backend.run_recording(&models[..models.len().min(64)], record, &|_| {})?;
     let compile_s = backend.compile_s() - compiled;
+    let rates = rates::measure();
     let repeat = repeat.max(1);
     let walls_s = (0..repeat)
         .map(|i| {
@@ -86,5 +94,6 @@ pub fn time(
         best_runs_per_s: models.len() as f64 / sorted[0],
         walls_s,
         compile_s,
+        rates,
     })
 }
