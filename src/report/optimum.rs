@@ -264,6 +264,11 @@ pub fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
+/// A Markdown table's header row and the separator under it.
+pub fn header(cells: &[String]) -> String {
+    row(cells) + &row(&vec!["---".to_string(); cells.len()])
+}
+
 /// One comparison table (the seed's Tables 12–13) from `get`.
 fn comparison(
     plan: &SweepPlan,
@@ -276,8 +281,7 @@ fn comparison(
             .iter()
             .map(|&r| format!("{} ({})", r.name(), unit(r))),
     );
-    let mut out = row(&head);
-    out.push_str(&row(&vec!["---".to_string(); head.len()]));
+    let mut out = header(&head);
     let base = strategies.iter().find(|s| s.name == "baseline");
     for s in strategies {
         let mut cells = vec![s.name.clone()];
@@ -352,8 +356,7 @@ pub fn markdown(
         "value (simulated)".into(),
         "search".into(),
     ]);
-    out.push_str(&row(&head));
-    out.push_str(&row(&vec!["---".to_string(); head.len()]));
+    out.push_str(&header(&head));
     for s in strategies {
         let mut cells = vec![s.name.clone(), s.status().to_string()];
         cells.extend(s.x.iter().map(|v| sig(*v, DIGITS)));
@@ -391,8 +394,7 @@ pub fn markdown(
             format!("{} (simulated)", o.name),
         ]);
     }
-    out.push_str(&row(&head));
-    out.push_str(&row(&vec!["---".to_string(); head.len()]));
+    out.push_str(&header(&head));
     for s in strategies {
         let mut cells = vec![s.name.clone()];
         for o in &plan.objectives {
@@ -417,7 +419,7 @@ pub fn markdown(
     out.push_str("\n## Responses on the surfaces\n\nThe fitted surfaces' predictions at the same strategies.\n\n");
     out.push_str(&comparison(plan, strategies, &|s, r| s.predicted(r)));
     out.push_str("\n## Surface against simulation\n\n");
-    out.push_str(&row(&[
+    out.push_str(&header(&[
         "strategy".into(),
         "response".into(),
         "surface".into(),
@@ -425,7 +427,6 @@ pub fn markdown(
         "gap".into(),
         "gap %".into(),
     ]));
-    out.push_str(&row(&vec!["---".to_string(); 6]));
     for s in strategies {
         for &r in &plan.outputs() {
             let (p, y) = (s.predicted(r), s.simulated(r));

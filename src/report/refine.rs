@@ -5,7 +5,7 @@
 //! prediction interval, and the optima that sit on the factor box's edge.
 
 use super::opt;
-use super::optimum::{row, six};
+use super::optimum::{header, row, six};
 use crate::optimize::strategy::{Strategy, StrategyKind};
 use crate::optimize::surrogate::Fitted;
 use crate::report::short;
@@ -41,7 +41,7 @@ pub fn section(plan: &SweepPlan, surface: &[Strategy], refined: &[Strategy]) -> 
         "\n## Refined on the simulator\n\n\
          Each objective's surface optimum refined on the simulator itself (the batched pattern search of `optimize --on simulator`, the surface optimum among its starts, the same constraints). The surface gap is the objective on the surfaces less simulated.\n\n",
     );
-    out.push_str(&row(&[
+    out.push_str(&header(&[
         "objective".into(),
         "surface optimum".into(),
         "simulated".into(),
@@ -51,7 +51,6 @@ pub fn section(plan: &SweepPlan, surface: &[Strategy], refined: &[Strategy]) -> 
         "surface gap at the surface optimum".into(),
         "at the refined optimum".into(),
     ]));
-    out.push_str(&row(&vec!["---".to_string(); 8]));
     for r in refined {
         let Some(o) = plan.objectives.iter().find(|o| o.name == r.name) else {
             continue;

@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use super::optimum::row;
+use super::optimum::{header, row};
 use super::sig;
 use crate::results::csv::fmt_float;
 use crate::robust::compare::{Checked, RESAMPLES, Study};
@@ -119,8 +119,7 @@ pub fn markdown(plan: &SweepPlan, study: &Study) -> String {
         head.extend(plan.factor_names());
         head.extend(["value".into(), "feasible".into()]);
         head.extend(c.robust.columns.iter().map(|&(k, ..)| k.name()));
-        out.push_str(&row(&head));
-        out.push_str(&row(&vec!["---".to_string(); head.len()]));
+        out.push_str(&header(&head));
         out.push_str(&row(&strategy_row(plan, &c.nominal)));
         out.push_str(&row(&strategy_row(plan, &c.robust)));
         let mut saving = vec!["saving".to_string()];
