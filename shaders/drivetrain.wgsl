@@ -39,9 +39,9 @@ override INV_DT: real;
 
 // Passes per step, Illinois iterations per located switch and guards: the CPU
 // twin's PASSES, LOCATE_ITERATIONS and GUARDS (see there).
-const PASSES: u32 = 4u;
+const PASSES: u32 = 6u;
 const LOCATE_ITERATIONS: u32 = 10u;
-const GUARDS: u32 = 3u;
+const GUARDS: u32 = 5u;
 // Schedule-kink slots per run (`consts::KINKS`), the last an empty sentinel.
 const KINKS: u32 = 24u;
 
@@ -59,7 +59,8 @@ const PHI1: u32 = 7u;
 const PHI2: u32 = 8u;
 const OMEGA_M1: u32 = 9u;
 const OMEGA_M2: u32 = 10u;
-const N: u32 = 11u;
+const Z: u32 = 11u;
+const N: u32 = 12u;
 
 const SIG_ENGINE_SPEED: u32 = 0u;
 const SIG_INPUT_TORQUE: u32 = 1u;
@@ -83,6 +84,10 @@ struct Consts {
     torque_rated: real,
     inv_lag: real,
     inv_je: real,
+    kp: real,
+    ki: real,
+    inv_ki: real,
+    fuel_max: real,
     k_in: real,
     c_in: real,
     inv_ip: real,
@@ -174,8 +179,10 @@ var<private> next_kink_frac: real;
 struct Controls {
     fuel1: real,
     fuel2: real,
+    // dFue_k/dt, right-sided at a ramp's ends (the governor's sliding mode).
+    fuel_rate1: real,
+    fuel_rate2: real,
     pressure: real,
-    normal: real,
     theta1: real,
     theta2: real,
 }
@@ -195,6 +202,18 @@ fn ramp(kf: real, phi: real, i: u32, inv_d: real) -> real {
     return min(max(since * inv_d, 0.0), 1.0);
 }
 
+// d/dt ramp(t; t0, d) for ramp i: 1/d on [t0, t0 + d), else 0.
+fn ramp_rate(kf: real, phi: real, i: u32, inv_d: real) -> real {
+    let since = fma((kf - c.start_step[i]) + phi, c.dt, -c.start_frac[i]);
+    let sr = since * inv_d;
+    return inv_d * select(real(0.0), real(1.0), sr >= 0.0 && sr < 1.0);
+}
+
+// dFue_k/dt = step·[ramp'(t; up) − ramp'(t; down)].
+fn fuel_rate(kf: real, phi: real, up: u32, down: u32) -> real {
+    return c.fuel_step * (ramp_rate(kf, phi, up, c.inv_dur[0]) - ramp_rate(kf, phi, down, c.inv_dur[3]));
+}
+
 // low + step·[ramp(t; up) − ramp(t; down)]: the fuel and pitch schedules of §6.
 fn blend(kf: real, phi: real, low: real, step: real, up_duration: u32, up: u32, down: u32) -> real {
     return fma(step, ramp(kf, phi, up, c.inv_dur[up_duration]) - ramp(kf, phi, down, c.inv_dur[3]), low);
@@ -207,16 +226,21 @@ fn controls_at(kf: real, phi: real) -> Controls {
     let curved = (1.0 - exp_neg(-c.kappa * sr)) * c.inv_exp_den;
     let rise = select(sr, curved, c.kappa > 0.0);
     let pressure = c.pressure_max * max(rise - ramp(kf, phi, 7u, c.inv_dur[3]), 0.0);
-    // N = max(0, A_p·p − F_ret)·r_e·n.
-    let normal = max(fma(c.piston_area, pressure, -c.return_force), 0.0) * c.radius_faces;
     return Controls(
         blend(kf, phi, c.fuel_low, c.fuel_step, 0u, 0u, 5u),
         blend(kf, phi, c.fuel_low, c.fuel_step, 0u, 1u, 6u),
+        fuel_rate(kf, phi, 0u, 5u),
+        fuel_rate(kf, phi, 1u, 6u),
         pressure,
-        normal,
         blend(kf, phi, c.theta_low, c.theta_step, 2u, 3u, 8u),
         blend(kf, phi, c.theta_low, c.theta_step, 2u, 4u, 9u),
     );
+}
+
+// N = max(0, A_p·p − F_ret)·r_e·n at pressure p, evaluated where used (the
+// CPU twin's `normal`): not held with the controls through a step.
+fn normal_of(pressure: real) -> real {
+    return max(fma(c.piston_area, pressure, -c.return_force), 0.0) * c.radius_faces;
 }
 
 fn controls(k: u32) -> Controls {
@@ -240,7 +264,7 @@ struct Planetary {
 }
 
 // In the one-way clutch's regime `owc`.
-fn planetary(y: array<real, 11>, owc: real) -> Planetary {
+fn planetary(y: array<real, 12>, owc: real) -> Planetary {
     let t_in = fma(c.k_in, y[PHI_IN], c.c_in * (y[OMEGA_E] - y[OMEGA_S]));
     let mast_in = y[OMEGA_C] * c.inv_ip;
     // ω_C/i_p − ω_Mk fused, not mast_in − ω_Mk.
@@ -294,41 +318,119 @@ fn rotor(theta: real, om: real) -> vec2<real> {
 }
 
 struct Eval {
-    d: array<real, 11>,
+    d: array<real, 12>,
     sg: array<real, 11>,
 }
 
-// What a (sub)step holds through its stages: the friction clutch's mode m and
-// the one-way clutch's regime.
+// What a (sub)step holds through its stages: the friction clutch's mode m,
+// the one-way clutch's regime and each engine's fuel limit (−1 at 0, 0 free,
+// +1 at the maximum: the CPU twin's `fuel`).
 struct Regime {
     mode: real,
     owc: real,
+    fuel1: real,
+    fuel2: real,
+}
+
+// The governor of one evaluation (MODEL.md §6a; the CPU twin's `Governor`).
+struct Governor {
+    e: real,
+    raw1: real,
+    raw2: real,
+    command1: real,
+    command2: real,
+    // D0_k = dFue_k/dt − k_p·Ωe'/Ω_e0.
+    drift1: real,
+    drift2: real,
+    z_rate: real,
+}
+
+// A command clamped by the side s (−1, 0, 1) of its held limit: the limit as
+// fuel_max·max(s, 0), as the CPU twin writes it.
+fn clamp_fuel(s: real, raw: real) -> real {
+    return fma(raw, select(real(0.0), real(1.0), s == 0.0), c.fuel_max * max(s, 0.0));
+}
+
+// e = 1 − w, raw_k = Fue_k + k_p·e + k_i·z, the commands clamped by the held
+// limits, D0_k, and z' = e, but 0 while both are clamped on the side e pushes
+// them to, and between 0 and e the −D0_k/k_i that holds a sliding command at
+// its limit (the CPU twin's `governor`).
+fn governor(u: Controls, y: array<real, 12>, w: real, omega_e_rate: real, r: Regime) -> Governor {
+    let e = 1.0 - w;
+    let raw1 = fma(c.ki, y[Z], fma(c.kp, e, u.fuel1));
+    let raw2 = fma(c.ki, y[Z], fma(c.kp, e, u.fuel2));
+    let sign1 = clamp(r.fuel1, -1.0, 1.0);
+    let sign2 = clamp(r.fuel2, -1.0, 1.0);
+    let de = -(omega_e_rate * c.inv_speed_rated);
+    let drift1 = fma(c.kp, de, u.fuel_rate1);
+    let drift2 = fma(c.kp, de, u.fuel_rate2);
+    let sliding1 = abs(r.fuel1) > 1.5;
+    let sliding2 = abs(r.fuel2) > 1.5;
+    let need1 = -(drift1 * c.inv_ki);
+    let need2 = -(drift2 * c.inv_ki);
+    // Blends by 0/1 factors, as the CPU twin writes them.
+    let f1 = select(real(0.0), real(1.0), sliding1);
+    let f2 = select(real(0.0), real(1.0), sliding2);
+    let a = fma(need1, f1, need2 * (1.0 - f1));
+    let b = fma(need2, f2, need1 * (1.0 - f2));
+    let s = fma(sign1, f1, sign2 * (1.0 - f1));
+    let slide = min(max(s * min(s * a, s * b), min(e, 0.0)), max(e, 0.0));
+    let wound = sign1 != 0.0 && sign2 == sign1 && sign1 * e > 0.0;
+    let fs = max(f1, f2);
+    let fw = select(real(0.0), real(1.0), wound);
+    let z_rate = fma(slide, fs, e * ((1.0 - fs) * (1.0 - fw)));
+    return Governor(e, raw1, raw2, clamp_fuel(sign1, raw1), clamp_fuel(sign2, raw2), drift1, drift2, z_rate);
+}
+
+// Engine k's fuel limit after its guard fired (the CPU twin's
+// `fuel_limits`, `model::rhs::FuelLimit::next`), before `settle`.
+fn next_fuel(now: real, other_side: real, raw: real, drift: real, e: real, fired: bool) -> real {
+    let s = clamp(now, -1.0, 1.0);
+    let other = clamp(other_side, -1.0, 1.0);
+    let ki_on = c.ki > 0.0;
+    let reach = select(real(-1.0), real(1.0), raw > 0.5 * c.fuel_max);
+    let slides = other == reach && reach * e > 0.0 && ki_on && reach * drift < 0.0;
+    let from_free = select(reach, 2.0 * reach, slides);
+    let pushed = s * fma(c.ki, e, drift) > 0.0;
+    let held = other == s && s * e > 0.0 && ki_on && pushed;
+    let from_clamp = select(0.0, 2.0 * s, held);
+    let from_slide = select(0.0, s, -(s * drift) <= 0.0);
+    let to = select(select(from_clamp, from_slide, abs(now) > 1.5), from_free, now == 0.0);
+    return select(now, to, fired);
+}
+
+// A sliding command whose other engine is not held at its side is clamped.
+fn settle(side: real, other_side: real) -> real {
+    let s = clamp(side, -1.0, 1.0);
+    return select(side, s, abs(side) > 1.5 && clamp(other_side, -1.0, 1.0) != s);
 }
 
 // MODEL.md §7: the derivatives at (t, y) in the regimes r, and the signals of §9.
-fn rhs(u: Controls, y: array<real, 11>, r: Regime) -> Eval {
+fn rhs(u: Controls, y: array<real, 12>, r: Regime) -> Eval {
     let mode = r.mode;
-    // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
     let w = y[OMEGA_E] * c.inv_speed_rated;
-    let shape = max(fma(-(c.p3 * w), w, fma(c.p2, w, c.p1)), 0.0);
-    let full = select(0.0, c.torque_rated * shape, w > 0.0);
     let pl = planetary(y, r.owc);
     let engine_torque = y[TE1] + y[TE2];
+    let omega_e_rate = (engine_torque - pl.t_in) * c.inv_je;
+    let gov = governor(u, y, w, omega_e_rate, r);
+    // Engines: T_cmd,k = Fue_cmd,k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
+    let shape = max(fma(-(c.p3 * w), w, fma(c.p2, w, c.p1)), 0.0);
+    let full = select(0.0, c.torque_rated * shape, w > 0.0);
 
     let r1 = rotor(u.theta1, y[OMEGA_M1]);
     let r2 = rotor(u.theta2, y[OMEGA_M2]);
 
     // Friction: slip τ_f = −μ_d·N·m; stuck τ_f = λ.
     let lambda = lambda_of(pl.q0);
-    let tau_f = select(-c.mu_d * u.normal * mode, lambda, mode == 0.0);
+    let tau_f = select(-c.mu_d * normal_of(u.pressure) * mode, lambda, mode == 0.0);
     // (ω_S', ω_C') = M⁻¹(Q0 + a2·τ_f).
     let g0 = fma(c.a2[0], tau_f, pl.q0[0]);
     let g1 = fma(c.a2[1], tau_f, pl.q0[1]);
 
     var e: Eval;
-    e.d[TE1] = fma(u.fuel1, full, -y[TE1]) * c.inv_lag;
-    e.d[TE2] = fma(u.fuel2, full, -y[TE2]) * c.inv_lag;
-    e.d[OMEGA_E] = (engine_torque - pl.t_in) * c.inv_je;
+    e.d[TE1] = fma(gov.command1, full, -y[TE1]) * c.inv_lag;
+    e.d[TE2] = fma(gov.command2, full, -y[TE2]) * c.inv_lag;
+    e.d[OMEGA_E] = omega_e_rate;
     e.d[PHI_IN] = y[OMEGA_E] - y[OMEGA_S];
     e.d[OMEGA_S] = fma(c.minv[0], g0, c.minv[1] * g1);
     e.d[OMEGA_C] = fma(c.minv[1], g0, c.minv[2] * g1);
@@ -337,6 +439,7 @@ fn rhs(u: Controls, y: array<real, 11>, r: Regime) -> Eval {
     e.d[PHI2] = pl.mast_in - y[OMEGA_M2];
     e.d[OMEGA_M1] = (pl.t_m1 - r1.y) * c.inv_ir;
     e.d[OMEGA_M2] = (pl.t_m2 - r2.y) * c.inv_ir;
+    e.d[Z] = gov.z_rate;
 
     e.sg[SIG_ENGINE_SPEED] = y[OMEGA_E];
     e.sg[SIG_INPUT_TORQUE] = pl.t_in;
@@ -376,8 +479,8 @@ fn sample(k: u32, sg: array<real, 11>) {
 
 //@generated switch_windows
 
-fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
-    var out: array<real, 11>;
+fn axpy(y: array<real, 12>, f: array<real, 12>, h: real) -> array<real, 12> {
+    var out: array<real, 12>;
     //@unroll
     for (var i = 0u; i < N; i++) {
         out[i] = fma(h, f[i], y[i]);
@@ -389,8 +492,8 @@ fn axpy(y: array<real, 11>, f: array<real, 11>, h: real) -> array<real, 11> {
 // controls at the end, and the slip energy ∫ μ_d·N·|ω_R2| dt where m ≠ 0
 // (MODEL.md §9).
 struct Sub {
-    y: array<real, 11>,
-    carry: array<real, 11>,
+    y: array<real, 12>,
+    carry: array<real, 12>,
     u1: Controls,
     energy: real,
 }
@@ -403,7 +506,7 @@ fn slip(sg: array<real, 11>, slipping: bool) -> real {
 // One RK4 (sub)step from its first stage e1 = rhs(u0, y, r), evaluated by
 // the caller: `step` samples its signals before the other stages (the CPU
 // twin's `rk4`), so that they are not live through them.
-fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real, 11>, r: Regime, u0: Controls, e1: Eval, flat: bool) -> Sub {
+fn rk4(kf: real, phi: real, stop: real, y: array<real, 12>, carry_in: array<real, 12>, r: Regime, u0: Controls, e1: Eval, flat: bool) -> Sub {
     let span_ = stop - phi;
     let h = span_ * H;
     let half = 0.5 * h;
@@ -448,17 +551,30 @@ fn rk4(kf: real, phi: real, stop: real, y: array<real, 11>, carry_in: array<real
 // inside, ≤ 0 (the stuck clutch's: < 0) where the regime ends (the CPU twin's
 // GUARDS). 0: friction clutch, m·ω_R2 slipping, μ_s·N − |λ| stuck; 1: one-way
 // clutch, its torque loaded, −δ separating, ω_R1 free; 2: minus its torque
-// separating (reload), else none.
-fn guards(r: Regime, y: array<real, 11>, normal: real) -> array<real, 3> {
+// separating (reload), else none; 3, 4: engine 1's and 2's fuel command, free
+// min(fuel_max − raw, raw), at the maximum raw − fuel_max, at 0 −raw, sliding
+// at side s min(−s·D0, s·(D0 + k_i·e)).
+fn fuel_guard(side: real, raw: real, drift: real, e: real) -> real {
+    let clamped = select(-raw, raw - c.fuel_max, side > 0.0);
+    let s = clamp(side, -1.0, 1.0);
+    let slide = min(-(s * drift), s * fma(c.ki, e, drift));
+    return select(select(clamped, slide, abs(side) > 1.5), min(c.fuel_max - raw, raw), side == 0.0);
+}
+
+fn guards(r: Regime, y: array<real, 12>, u: Controls) -> array<real, 5> {
     let pl = planetary(y, r.owc);
-    let hold = fma(c.mu_s, normal, -abs(lambda_of(pl.q0)));
+    let hold = fma(c.mu_s, normal_of(u.pressure), -abs(lambda_of(pl.q0)));
+    let omega_e_rate = (y[TE1] + y[TE2] - pl.t_in) * c.inv_je;
+    let gov = governor(u, y, y[OMEGA_E] * c.inv_speed_rated, omega_e_rate, r);
     let loaded = r.owc == OWC_LOADED;
     let separating = r.owc == OWC_SEPARATING;
     let owc = select(select(pl.omega_r1, -y[DELTA], separating), pl.owc_raw, loaded);
-    return array<real, 3>(
+    return array<real, 5>(
         select(r.mode * pl.omega_r2, hold, r.mode == 0.0),
         owc,
         select(real(1.0), -pl.owc_raw, separating),
+        fuel_guard(r.fuel1, gov.raw1, gov.drift1, gov.e),
+        fuel_guard(r.fuel2, gov.raw2, gov.drift2, gov.e),
     );
 }
 
@@ -471,8 +587,12 @@ fn strict_of(r: Regime, i: u32) -> bool {
 }
 
 // Which guards a pass crossed: those past their threshold at its end.
-fn crossed(r: Regime, g1: array<real, 3>) -> array<bool, 3> {
-    return array<bool, 3>(ended(g1[0], strict_of(r, 0u)), ended(g1[1], false), ended(g1[2], false));
+fn crossed(r: Regime, g1: array<real, 5>) -> array<bool, 5> {
+    return array<bool, 5>(ended(g1[0], strict_of(r, 0u)), ended(g1[1], false), ended(g1[2], false), ended(g1[3], false), ended(g1[4], false));
+}
+
+fn any_of(m: array<bool, 5>) -> bool {
+    return m[0] || m[1] || m[2] || m[3] || m[4];
 }
 
 // The slip energy of a (sub)step of step k.
@@ -486,7 +606,7 @@ fn add_energy(k: u32, energy: real) {
     }
 }
 
-fn check_finite(y: array<real, 11>) {
+fn check_finite(y: array<real, 12>) {
     var finite = true;
     //@unroll
     for (var i = 0u; i < N; i++) {
@@ -498,11 +618,11 @@ fn check_finite(y: array<real, 11>) {
 }
 
 // The cubic Hermite interpolant of a (sub)step of length h (the CPU twin's `dense`).
-fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: array<real, 11>, h: real, theta: real) -> array<real, 11> {
+fn dense(y0: array<real, 12>, f0: array<real, 12>, y1: array<real, 12>, f1: array<real, 12>, h: real, theta: real) -> array<real, 12> {
     let tm1 = theta - 1.0;
     let bump = theta * tm1;
     let lin = fma(-2.0, theta, 1.0);
-    var out: array<real, 11>;
+    var out: array<real, 12>;
     //@unroll
     for (var i = 0u; i < N; i++) {
         let diff = y1[i] - y0[i];
@@ -513,19 +633,19 @@ fn dense(y0: array<real, 11>, f0: array<real, 11>, y1: array<real, 11>, f1: arra
 }
 
 // Guard i of a pass at θ on its dense output.
-fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, f0: array<real, 11>, sub: Sub, f1: array<real, 11>, theta: real) -> real {
+fn guard_at(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 12>, f0: array<real, 12>, sub: Sub, f1: array<real, 12>, theta: real) -> real {
     let h = (stop - phi) * H;
     let yt = dense(y0, f0, sub.y, f1, h, theta);
     let ut = controls_at(kf, fma(theta, stop - phi, phi));
     // By selects, not g[i]: no private array is indexed at run time.
-    let g = guards(r, yt, ut.normal);
-    return select(select(g[2], g[1], i == 1u), g[0], i == 0u);
+    let g = guards(r, yt, ut);
+    return select(select(select(select(g[4], g[3], i == 3u), g[2], i == 2u), g[1], i == 1u), g[0], i == 0u);
 }
 
 // The root θ ∈ [0, 1] of guard i over a pass by Illinois iterations and a
 // last step past the root (the CPU twin's `illinois`): the earliest point
 // known past the threshold.
-fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 11>, f0: array<real, 11>, sub: Sub, f1: array<real, 11>, g_start: real, g_end: real) -> real {
+fn illinois(i: u32, r: Regime, kf: real, phi: real, stop: real, y0: array<real, 12>, f0: array<real, 12>, sub: Sub, f1: array<real, 12>, g_start: real, g_end: real) -> real {
     let strict = strict_of(r, i);
     var a: real = 0.0;
     var b: real = 1.0;
@@ -580,7 +700,7 @@ fn record(k: u32, happened: array<bool, 4>, at: real) {
 // The end of a pass at fraction `at` of step k (the CPU twin's `switch`): §8
 // in order (clamp δ, the switches that fired, the finiteness check), then the
 // signals on both sides of a switch (§9) and the event metrics.
-fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
+fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 5>) {
     let mode = r.mode;
     // The one-way clutch: separate, release (onto δ = 0), engage, reload.
     let separate = fired[1] && r.owc == OWC_LOADED;
@@ -610,7 +730,7 @@ fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
     ye[OMEGA_S] = select(yn[OMEGA_S], fma(-c.minv_a2[0], jump, yn[OMEGA_S]), project);
     ye[OMEGA_C] = select(yn[OMEGA_C], fma(-c.minv_a2[1], jump, yn[OMEGA_C]), project);
     let lambda = lambda_of(planetary(ye, owc).q0);
-    let normal = end.u1.normal;
+    let normal = normal_of(end.u1.pressure);
     let holds = abs(lambda) <= c.mu_s * normal;
     let lock = reached && normal > 0.0 && holds;
     let flip = reached && !lock;
@@ -623,14 +743,23 @@ fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
     yn[OMEGA_C] = select(yn[OMEGA_C], ye[OMEGA_C], keep);
     carry[OMEGA_S] = select(carry[OMEGA_S], 0.0, keep);
     carry[OMEGA_C] = select(carry[OMEGA_C], 0.0, keep);
+
+    // The fuel limits (§6a): `model::rhs::FuelLimit::next`, then `settle`.
+    let ple = planetary(end.y, r.owc);
+    let rate_e = (end.y[TE1] + end.y[TE2] - ple.t_in) * c.inv_je;
+    let gov = governor(end.u1, end.y, end.y[OMEGA_E] * c.inv_speed_rated, rate_e, r);
+    let next1 = next_fuel(r.fuel1, r.fuel2, gov.raw1, gov.drift1, gov.e, fired[3]);
+    let next2 = next_fuel(r.fuel2, r.fuel1, gov.raw2, gov.drift2, gov.e, fired[4]);
+    let fuel1 = settle(next1, next2);
+    let fuel2 = settle(next2, next1);
     check_finite(yn);
 
     // The signals on both sides of the switch, for the extremes and rates of
     // §9: before it in the regimes r at the pass end, after it in the new
-    // ones at the switched state.
-    if fired[0] || fired[1] || fired[2] {
+    // ones at the switched state (the same values at a fuel limit).
+    if any_of(fired) {
         let before = rhs(end.u1, end.y, r).sg;
-        let after = rhs(end.u1, yn, Regime(new_mode, owc)).sg;
+        let after = rhs(end.u1, yn, Regime(new_mode, owc, fuel1, fuel2)).sg;
         switch_windows(k, at, before, after);
     }
 
@@ -639,6 +768,8 @@ fn switch_at(k: u32, r: Regime, at: real, end: Sub, fired: array<bool, 3>) {
     s.carry = carry;
     s.mode = new_mode;
     s.owc = owc;
+    s.fuel1 = fuel1;
+    s.fuel2 = fuel2;
 }
 
 // Moves on to the run's next schedule kink (the list ends in a sentinel).
@@ -661,7 +792,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
             break;
         }
         let last = pass_ix == PASSES - 1u;
-        let r = Regime(s.mode, s.owc);
+        let r = Regime(s.mode, s.owc, s.fuel1, s.fuel2);
         let y = s.y;
         let kink_here = next_kink == kf && !last;
         let stop = select(real(1.0), next_kink_frac, kink_here);
@@ -671,8 +802,8 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
         } else {
             sub = rk4(kf, phi, stop, y, s.carry, r, u, rhs(u, y, r), false);
         }
-        let g0 = guards(r, y, u.normal);
-        let g1 = guards(r, sub.y, sub.u1.normal);
+        let g0 = guards(r, y, u);
+        let g1 = guards(r, sub.y, sub.u1);
         var cr = crossed(r, g1);
         // A slip that starts inside ω_R2's rounding band is a reversal only
         // once it leaves it (the CPU twin's `noise`).
@@ -683,15 +814,15 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
         // output; on the last pass, at its end with every crossing applied.
         var end = sub;
         var at = stop;
-        var fired = array<bool, 3>(false, false, false);
+        var fired = array<bool, 5>(false, false, false, false, false);
         if last {
             fired = cr;
-        } else if cr[0] || cr[1] || cr[2] {
+        } else if any_of(cr) {
             // The slopes at both ends; the start's again, as the pass's first
             // stage had it, not carried through the fast path (the twin's).
             let f0 = rhs(u, y, r).d;
             let f1 = rhs(sub.u1, sub.y, r).d;
-            var theta = array<real, 3>(2.0, 2.0, 2.0);
+            var theta = array<real, 5>(2.0, 2.0, 2.0, 2.0, 2.0);
             //@unroll
             for (var i = 0u; i < GUARDS; i++) {
                 if cr[i] {
@@ -703,7 +834,7 @@ fn passes(k: u32, u0: Controls, first: Sub) -> Controls {
                     }
                 }
             }
-            let earliest = min(min(theta[0], theta[1]), theta[2]);
+            let earliest = min(min(min(min(theta[0], theta[1]), theta[2]), theta[3]), theta[4]);
             //@unroll
             for (var i = 0u; i < GUARDS; i++) {
                 fired[i] = theta[i] == earliest;
@@ -738,7 +869,7 @@ fn flat(kf: real) -> bool {
 // twin's `step`). `u0` holds the controls at t_k; returns those at t_(k+1).
 fn step(k: u32, u0: Controls) -> Controls {
     let kf = real(k);
-    let r = Regime(s.mode, s.owc);
+    let r = Regime(s.mode, s.owc, s.fuel1, s.fuel2);
     let y = s.y;
 
     // The first pass, to the run's kink in this step or the step end.
@@ -747,9 +878,9 @@ fn step(k: u32, u0: Controls) -> Controls {
     let e1 = rhs(u0, y, r);
     sample(k, e1.sg);
     let sub = rk4(kf, 0.0, stop, y, s.carry, r, u0, e1, flat(kf));
-    let g1 = guards(r, sub.y, sub.u1.normal);
+    let g1 = guards(r, sub.y, sub.u1);
     let cr = crossed(r, g1);
-    if !(kink_here || cr[0] || cr[1] || cr[2]) {
+    if !(kink_here || any_of(cr)) {
         // No switch and no kink: the step as it stands.
         add_energy(k, sub.energy);
         check_finite(sub.y);
@@ -776,7 +907,7 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     if span.k1 == STEPS {
         // The sample at t_end, which no step takes.
-        let e = rhs(controls(STEPS), s.y, Regime(s.mode, s.owc));
+        let e = rhs(controls(STEPS), s.y, Regime(s.mode, s.owc, s.fuel1, s.fuel2));
         sample(STEPS, e.sg);
     }
     store_hot();

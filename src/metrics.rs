@@ -16,16 +16,30 @@ pub enum Metric {
     Overshoot,
     PeakToPeak,
     PeakRate,
+    /// The overshoot's side above the band alone.
+    Rise,
+    /// The overshoot's side below the band alone.
+    Dip,
 }
 
 impl Metric {
-    pub const ALL: [Metric; 3] = [Metric::Overshoot, Metric::PeakToPeak, Metric::PeakRate];
+    /// In catalogue order per signal (`rise` and `dip` came later, so they
+    /// follow the others and leave the earlier responses' order as it was).
+    pub const ALL: [Metric; 5] = [
+        Metric::Overshoot,
+        Metric::PeakToPeak,
+        Metric::PeakRate,
+        Metric::Rise,
+        Metric::Dip,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Metric::Overshoot => "overshoot",
             Metric::PeakToPeak => "peak_to_peak",
             Metric::PeakRate => "peak_rate",
+            Metric::Rise => "rise",
+            Metric::Dip => "dip",
         }
     }
 
@@ -195,7 +209,9 @@ impl Record {
             {
                 match metric {
                     Metric::PeakRate => r.rate[window][signal] = true,
-                    Metric::Overshoot | Metric::PeakToPeak => r.band[window][signal] = true,
+                    Metric::Overshoot | Metric::PeakToPeak | Metric::Rise | Metric::Dip => {
+                        r.band[window][signal] = true
+                    }
                 }
             }
         }
@@ -299,16 +315,27 @@ pub struct SignalSummary {
 }
 
 impl SignalSummary {
-    /// overshoot = max(0, y_max − max(y_first, y_last), min(y_first, y_last) − y_min).
+    /// overshoot = max(0, y_max − max(y_first, y_last), min(y_first, y_last) − y_min)
+    /// = max(rise, dip).
     pub fn overshoot(&self) -> f64 {
-        let hi = self.first.max(self.last);
-        let lo = self.first.min(self.last);
-        (self.max - hi).max(lo - self.min).max(0.0)
+        self.rise().max(self.dip())
+    }
+
+    /// rise = max(0, y_max − max(y_first, y_last)): the excursion above the band.
+    pub fn rise(&self) -> f64 {
+        (self.max - self.first.max(self.last)).max(0.0)
+    }
+
+    /// dip = max(0, min(y_first, y_last) − y_min): the excursion below the band.
+    pub fn dip(&self) -> f64 {
+        (self.first.min(self.last) - self.min).max(0.0)
     }
 
     pub fn metric(&self, m: Metric) -> f64 {
         match m {
             Metric::Overshoot => self.overshoot(),
+            Metric::Rise => self.rise(),
+            Metric::Dip => self.dip(),
             Metric::PeakToPeak => self.max - self.min,
             Metric::PeakRate => self.peak_rate,
         }
@@ -642,7 +669,7 @@ mod tests {
     #[test]
     fn catalogue_has_every_response_once() {
         let names = response_names();
-        assert_eq!(names.len(), 2 * (11 * 3 - 2 + 5));
+        assert_eq!(names.len(), 2 * (11 * 5 - 2 + 5));
         let mut sorted = names.clone();
         sorted.sort();
         sorted.dedup();
@@ -674,12 +701,14 @@ mod tests {
             .filter(|&c| r.keeps(c) && matches!(c, Response::Signal { .. }))
             .map(Response::name)
             .collect();
-        // The band serves both band metrics; events are always kept.
+        // The band serves every band metric; events are always kept.
         assert_eq!(
             kept,
             [
                 "up.engine_speed.overshoot",
                 "up.engine_speed.peak_to_peak",
+                "up.engine_speed.rise",
+                "up.engine_speed.dip",
                 "down.thrust.peak_rate"
             ]
         );
@@ -697,12 +726,19 @@ mod tests {
             min,
             peak_rate: 0.0,
         };
+        // Both sides out of the band: the larger is the overshoot.
         let s = band(1.0, 3.0, 4.5, 0.5);
-        assert_eq!(s.overshoot(), 1.5);
+        assert_eq!((s.overshoot(), s.rise(), s.dip()), (1.5, 1.5, 0.5));
         let s = band(3.0, 1.0, 3.0, -1.0);
-        assert_eq!(s.overshoot(), 2.0);
+        assert_eq!((s.overshoot(), s.rise(), s.dip()), (2.0, 0.0, 2.0));
         let s = band(0.0, 1.0, 1.0, 0.0);
-        assert_eq!(s.overshoot(), 0.0);
+        assert_eq!((s.overshoot(), s.rise(), s.dip()), (0.0, 0.0, 0.0));
+        // A small rise and a larger dip: the overshoot reports the dip, the
+        // rise alone what went above.
+        let s = band(1.0, 1.0, 1.2, 0.3);
+        assert_eq!(s.metric(Metric::Rise), 1.2 - 1.0);
+        assert_eq!(s.metric(Metric::Dip), 1.0 - 0.3);
+        assert_eq!(s.metric(Metric::Overshoot), s.dip());
     }
 
     /// A signal that rises at 4/s, drops by 1.5 at a switch at t = 0.45 s and

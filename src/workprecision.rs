@@ -44,7 +44,8 @@ impl Class {
     pub fn of(r: Response) -> Class {
         match r {
             Response::Signal { metric, .. } => match metric {
-                Metric::Overshoot => Class::Overshoot,
+                // One-sided overshoots are overshoots for their error.
+                Metric::Overshoot | Metric::Rise | Metric::Dip => Class::Overshoot,
                 Metric::PeakToPeak => Class::PeakToPeak,
                 Metric::PeakRate => Class::PeakRate,
             },

@@ -14,7 +14,7 @@ use crate::integrate::lockstep::{Grid, OWC_LOADED};
 use crate::metrics::{
     EXTREME_START, Lockstepped, NOT_SAMPLED, Outcome, Precision, Record, SignalSummary, UNSET,
 };
-use crate::model::rhs::sig;
+use crate::model::rhs::{FuelLimit, sig};
 use crate::model::{Model, ix};
 
 /// One member of a flat device struct: a `real` or an `array<real, len>`.
@@ -80,7 +80,8 @@ impl StateLayout {
     /// release), −1 while unset (a step index otherwise, with its fraction in
     /// `event_frac`); the end values are [`NOT_SAMPLED`] until sampled; the
     /// flags are 0 or 1. `owc` is the one-way clutch's regime
-    /// (`lockstep::OWC_*`), `kink` the index of the run's next schedule kink.
+    /// (`lockstep::OWC_*`), `fuel1` and `fuel2` the engines' fuel limits
+    /// ([`FuelLimit::side`]), `kink` the index of the run's next schedule kink.
     pub fn members(&self) -> &[Member] {
         &self.members
     }
@@ -92,6 +93,8 @@ impl StateLayout {
             array("carry", ix::N),
             scalar("mode"),
             scalar("owc"),
+            scalar("fuel1"),
+            scalar("fuel2"),
             scalar("kink"),
             array("first", b),
             array("last", b),
@@ -127,6 +130,8 @@ impl StateLayout {
         v[y..y + ix::N].copy_from_slice(&m.derived.initial_state(&m.params));
         v[self.offset("mode")] = -1.0;
         v[self.offset("owc")] = OWC_LOADED;
+        v[self.offset("fuel1")] = FuelLimit::Free.side();
+        v[self.offset("fuel2")] = FuelLimit::Free.side();
         let b = self.bands.len();
         let max = self.offset("max");
         v[max..max + b].fill(-EXTREME_START);
@@ -276,12 +281,12 @@ const _: () = {
     assert!(offset_of!(Span, one) == 12);
     assert!(ONE == 1.0f32.to_bits());
     assert!(size_of::<Span>() == 16);
-    assert!(RunConsts::<u32>::LEN == 122);
-    assert!(offset_of!(RunConsts<f32>, a1) == 4 * 20);
-    assert!(offset_of!(RunConsts<f32>, inv_exp_den) == 4 * 69);
-    assert!(offset_of!(RunConsts<f32>, busy) == 4 * 70);
-    assert!(offset_of!(RunConsts<f32>, kink_step) == 4 * 74);
-    assert!(size_of::<RunConsts<f64>>() == 8 * 122);
+    assert!(RunConsts::<u32>::LEN == 126);
+    assert!(offset_of!(RunConsts<f32>, a1) == 4 * 24);
+    assert!(offset_of!(RunConsts<f32>, inv_exp_den) == 4 * 73);
+    assert!(offset_of!(RunConsts<f32>, busy) == 4 * 74);
+    assert!(offset_of!(RunConsts<f32>, kink_step) == 4 * 78);
+    assert!(size_of::<RunConsts<f64>>() == 8 * 126);
 };
 
 /// The float type of the device buffers.

@@ -362,7 +362,8 @@ mod tests {
             rewrite_constants(text, &v),
             "let a = per_run[run].mu_d * per_run[run].kink_step[0]; abc.x; (per_run[run].dt)"
         );
-        v.varying = Varying::of(&[vec![0.0; 122], vec![0.0; 122]]);
+        let n = crate::integrate::consts::RunConsts::<u32>::LEN;
+        v.varying = Varying::of(&[vec![0.0; n], vec![0.0; n]]);
         assert_eq!(
             rewrite_constants(text, &v),
             "let a = batch.mu_d * batch.kink_step[0]; abc.x; (batch.dt)"
@@ -404,7 +405,7 @@ mod tests {
     fn hot_state_leaves_out_the_cold_members() {
         let state = Variant::general().state();
         let text = hot(state.members());
-        assert!(text.contains("    y: array<real, 11>,"));
+        assert!(text.contains("    y: array<real, 12>,"));
         assert!(text.contains("    s.clutch_energy = states[run].clutch_energy;"));
         assert!(text.contains("    states[run].carry = s.carry;"));
         for name in COLD {

@@ -16,7 +16,13 @@
 //!    damped (engine droop, aerodynamic damping), so the perturbations do not
 //!    grow but add up like a random walk over the steps: √N·u ≈ 1.5e-5 relative
 //!    for N = 6e4. We allow 1e-4 relative, a factor ~7 for the amplification
-//!    through the lightly damped shaft and mast modes (ζ ≈ 0.1).
+//!    through the lightly damped shaft and mast modes (ζ ≈ 0.1). The walk is
+//!    relative to the signal's level, not to a response that is a difference
+//!    of two of its samples: an overshoot of the rotor speed, ~0.4 rad/s under
+//!    the governor (MODEL.md §6a) at a level of ~37 rad/s, combines two
+//!    samples seconds apart, each walked by up to √N·u of the level (measured:
+//!    1.2e-4 rad/s, 3e-6 of the level, on the seed's strategy [16.5, 13, 9]
+//!    with the commands saturating). So a band metric also gets √N·u·C_s.
 //! 3. Every switch is located inside its step (MODEL.md §8), at the root of
 //!    its guard on the step's dense output. The f32 run locates it where the
 //!    f32 guard crosses zero: t* + δ with δ ≈ ε_g/|ġ|, ε_g the guard's rounding
@@ -135,7 +141,9 @@ pub fn moved(m: &Model, response: Response, rates: &[f64; sig::N], shift: &Shift
     let n_max = crate::model::schedule::normal_capacity(p, p.pressure_max);
     match response {
         Response::Signal { signal, metric, .. } => match metric {
-            Metric::Overshoot | Metric::PeakToPeak => 2.0 * rates[signal] * by,
+            Metric::Overshoot | Metric::Rise | Metric::Dip | Metric::PeakToPeak => {
+                2.0 * rates[signal] * by
+            }
             Metric::PeakRate => 2.0 * rates[signal] * by / p.dt,
         },
         Response::Event {
@@ -153,8 +161,11 @@ pub fn f32_tolerance(m: &Model, response: Response, value: f64, moved: f64) -> f
     match response {
         Response::Signal { signal, metric, .. } => {
             let sample = SAMPLE_ULPS * U32 * condition_scales(m)[signal];
+            let walk = (m.params.steps() as f64).sqrt() * U32 * condition_scales(m)[signal];
             let floor = match metric {
-                Metric::Overshoot | Metric::PeakToPeak => 2.0 * sample,
+                Metric::Overshoot | Metric::Rise | Metric::Dip | Metric::PeakToPeak => {
+                    2.0 * sample + walk
+                }
                 Metric::PeakRate => 2.0 * sample / dt,
             };
             floor + DRIFT * value.abs() + moved

@@ -89,6 +89,12 @@ flat_struct! {
         pub torque_rated: T,
         pub inv_lag: T,
         pub inv_je: T,
+        /// The speed governor (MODEL.md §6a): k_p, k_i, 1/k_i (0 where k_i
+        /// = 0, which never slides) and the fuel limit.
+        pub kp: T,
+        pub ki: T,
+        pub inv_ki: T,
+        pub fuel_max: T,
         pub k_in: T,
         pub c_in: T,
         pub inv_ip: T,
@@ -235,6 +241,14 @@ impl RunConsts<f64> {
             torque_rated: d.torque_rated,
             inv_lag: 1.0 / p.engine_lag,
             inv_je: 1.0 / p.engine_inertia,
+            kp: p.governor_kp,
+            ki: p.governor_ki,
+            inv_ki: if p.governor_ki > 0.0 {
+                1.0 / p.governor_ki
+            } else {
+                0.0
+            },
+            fuel_max: p.fuel_max,
             k_in: p.shaft_stiffness,
             c_in: p.shaft_damping,
             inv_ip: 1.0 / p.mast_ratio,
@@ -307,8 +321,8 @@ mod tests {
         let c = RunConsts::new(&Model::default());
         let back = RunConsts::from_fn(|i| c.to_array()[i]);
         assert_eq!(back, c);
-        assert_eq!(c.to_array()[RunConsts::<f64>::FIELDS[22].1], c.minv[0]);
-        assert_eq!(RunConsts::<f64>::FIELDS[22].0, "minv");
+        assert_eq!(c.to_array()[RunConsts::<f64>::FIELDS[26].1], c.minv[0]);
+        assert_eq!(RunConsts::<f64>::FIELDS[26].0, "minv");
     }
 
     /// The default schedule's ramps start and end on whole seconds, on the

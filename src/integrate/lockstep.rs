@@ -18,7 +18,7 @@
 //! span can be chunked like the GPU's dispatches.
 
 use rayon::prelude::*;
-// Loops over the 11 states and 11 signals are unrolled by `seq!`: left as loops,
+// Loops over the 12 states and 11 signals are unrolled by `seq!`: left as loops,
 // LLVM vectorises them across the state index (gathers and scatters over the
 // packs) instead of across the lanes.
 use seq_macro::seq;
@@ -29,13 +29,14 @@ use crate::metrics::{
     EXTREME_START, EventMetric, Lockstepped, NOT_SAMPLED, Outcome, Precision, Record,
     SignalSummary, UNSET, windows_of,
 };
-use crate::model::rhs::sig;
+use crate::model::rhs::{FuelLimit, sig};
 use crate::model::{Model, ix};
 
 /// Per-lane constants, precomputed in f64 on the host and rounded once.
 type Consts<E, const W: usize> = RunConsts<Pack<E, W>>;
 
-/// The 11 continuous states and the clutch mode m ∈ {−1, 0, 1}.
+/// The 12 continuous states and the discrete ones: the clutch mode
+/// m ∈ {−1, 0, 1}, the one-way clutch's regime, the fuel limits.
 #[derive(Clone, Copy, Debug)]
 struct State<E, const W: usize> {
     y: [Pack<E, W>; ix::N],
@@ -49,6 +50,10 @@ struct State<E, const W: usize> {
     /// The one-way clutch's regime: [`OWC_FREE`], [`OWC_LOADED`] or
     /// [`OWC_SEPARATING`] (MODEL.md §8), held through every stage like m.
     owc: Pack<E, W>,
+    /// Each engine's fuel limit (MODEL.md §6a): −1 clamped at 0, 0 free,
+    /// +1 clamped at `engine.fuel_max`, ±2 sliding along them
+    /// ([`FuelLimit::side`]), held like m.
+    fuel: [Pack<E, W>; 2],
     /// The index of the lane's next schedule kink in its constants' kink
     /// list, and that kink's step index and fraction (see `RunConsts`).
     kink: Pack<E, W>,
@@ -61,8 +66,10 @@ struct State<E, const W: usize> {
 struct Controls<E, const W: usize> {
     fuel1: Pack<E, W>,
     fuel2: Pack<E, W>,
+    /// dFue_k/dt (right-sided at a ramp's ends), for the governor's sliding
+    /// mode (MODEL.md §6a).
+    fuel_rate: [Pack<E, W>; 2],
     pressure: Pack<E, W>,
-    normal: Pack<E, W>,
     theta1: Pack<E, W>,
     theta2: Pack<E, W>,
 }
@@ -149,10 +156,10 @@ pub struct GridMismatch {
     pub what: &'static str,
 }
 
-// The seq! loops below count to 11.
+// The seq! loops below count to 12 over the states and 11 over the signals.
 const _: () = assert!(
-    ix::N == 11 && sig::N == 11,
-    "the seq! loops below count to 11"
+    ix::N == 12 && sig::N == 11,
+    "the seq! loops below count to 12 (states) and 11 (signals)"
 );
 
 /// A batch of runs advanced together, in precision E with W lanes per group.
@@ -643,10 +650,12 @@ type P<E, const W: usize> = Pack<E, W>;
 /// Passes per step. Each pass integrates from where the last one stopped to the
 /// next schedule kink or the step end, and ends early at a located event; the
 /// last pass always runs to the step end with no kink stop and applies any
-/// switch still found there at that end (the first-order rule of old). Four
-/// passes cover an event, a kink and a second event in one step; a fourth
-/// switch inside one step is the only case left to the step end.
-pub const PASSES: usize = 4;
+/// switch still found there at that end (the first-order rule of old). Six
+/// passes cover a clutch event, a kink and both engines' fuel limits reached
+/// and left in one step (the two engines' guards cross within rounding of
+/// each other where their schedules coincide); a sixth switch inside one
+/// step is the only case left to the step end.
+pub const PASSES: usize = 6;
 /// Illinois iterations per located switch: the bracket [0, 1] of a pass
 /// shrinks superlinearly, and ten iterations bring a guard that is nearly
 /// linear over a step to the rounding of its evaluation.
@@ -659,8 +668,13 @@ pub const LOCATE_ITERATIONS: usize = 10;
 ///    while stuck (unlock);
 /// 1. one-way clutch: loaded, its torque −(k_o δ + k_o3 δ³) − c_o ω_R1
 ///    (separate); separating, −δ (release); free, ω_R1 (engage);
-/// 2. one-way clutch separating: minus its torque (reload); elsewhere none.
-pub const GUARDS: usize = 3;
+/// 2. one-way clutch separating: minus its torque (reload); elsewhere none;
+/// 3. engine 1's fuel command and 4. engine 2's (MODEL.md §6a), raw =
+///    Fue_k + k_p·e + k_i·z: free, min(fuel_max − raw, raw) (a limit
+///    reached); clamped at the maximum, raw − fuel_max; at 0, −raw (back
+///    inside); sliding on a limit, min(−s·D0, s·(D0 + k_i·e)) (the slide
+///    ends, either way).
+pub const GUARDS: usize = 5;
 
 /// The one-way clutch's regimes (MODEL.md §8) as lane values: free (δ = 0,
 /// no torque, δ' = 0), loaded (τ_o = −(k_o δ + k_o3 δ³) − c_o ω_R1,
@@ -674,6 +688,7 @@ pub const OWC_SEPARATING: f64 = 2.0;
 struct Regime<E, const W: usize> {
     mode: P<E, W>,
     owc: P<E, W>,
+    fuel: [P<E, W>; 2],
 }
 
 /// One RK4 (sub)step from fraction φ to `stop` of step k.
@@ -711,6 +726,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                 carry: [Pack::default(); ix::N],
                 mode: Pack::from_f64(-1.0),
                 owc: Pack::from_f64(OWC_LOADED),
+                fuel: [Pack::from_f64(FuelLimit::Free.side()); 2],
                 kink: Pack::default(),
                 next_kink: c.kink_step[0],
                 next_kink_frac: c.kink_frac[0],
@@ -744,6 +760,28 @@ impl<E: Element, const W: usize> Group<E, W> {
         (since * inv_d).clamp(P::from_f64(0.0), P::from_f64(1.0))
     }
 
+    /// d/dt ramp(t; t0, d) for ramp `i` at t = (k + φ)·dt: 1/d on [t0, t0 + d),
+    /// else 0.
+    #[inline(always)]
+    fn ramp_rate(&self, kf: P<E, W>, phi: P<E, W>, i: usize, inv_d: P<E, W>) -> P<E, W> {
+        let c = &self.c;
+        let since = ((kf - c.start_step[i]) + phi).mul_add(c.dt, -c.start_frac[i]);
+        let s = since * inv_d;
+        let on = s.ge(P::from_f64(0.0)) & s.lt(P::from_f64(1.0));
+        // inv_d·[on], not a choice between inv_d's pack and 0, which was
+        // compiled as a gather of lane pointers (`tests/it/codegen.rs`).
+        inv_d * P::select(on, P::from_f64(1.0), P::from_f64(0.0))
+    }
+
+    /// dFue_k/dt = step·[ramp'(t; up) − ramp'(t; down)].
+    #[inline(always)]
+    fn fuel_rate(&self, kf: P<E, W>, phi: P<E, W>, up: usize, down: usize) -> P<E, W> {
+        let c = &self.c;
+        c.fuel_step
+            * (self.ramp_rate(kf, phi, up, c.inv_dur[0])
+                - self.ramp_rate(kf, phi, down, c.inv_dur[3]))
+    }
+
     /// MODEL.md §6 at t = (k + φ)·dt, k whole and φ ∈ [0, 1].
     #[inline(always)]
     fn controls_at(&self, kf: P<E, W>, phi: P<E, W>) -> Controls<E, W> {
@@ -754,16 +792,26 @@ impl<E: Element, const W: usize> Group<E, W> {
         let curved = (P::from_f64(1.0) - (-c.kappa * s).exp()) * c.inv_exp_den;
         let rise = P::select(c.kappa.gt(zero), curved, s);
         let pressure = c.pressure_max * (rise - self.ramp(kf, phi, 7, c.inv_dur[3])).max(zero);
-        // N = max(0, A_p·p − F_ret)·r_e·n.
-        let normal = c.piston_area.mul_add(pressure, -c.return_force).max(zero) * c.radius_faces;
         Controls {
             fuel1: self.blend(kf, phi, c.fuel_low, c.fuel_step, 0, 0, 5),
             fuel2: self.blend(kf, phi, c.fuel_low, c.fuel_step, 0, 1, 6),
+            fuel_rate: [self.fuel_rate(kf, phi, 0, 5), self.fuel_rate(kf, phi, 1, 6)],
             pressure,
-            normal,
             theta1: self.blend(kf, phi, c.theta_low, c.theta_step, 2, 3, 8),
             theta2: self.blend(kf, phi, c.theta_low, c.theta_step, 2, 4, 9),
         }
+    }
+
+    /// The clutch's normal capacity N = max(0, A_p·p − F_ret)·r_e·n at
+    /// pressure p: evaluated where used rather than held with the controls,
+    /// so that the kernel's controls take one register less through a step.
+    #[inline(always)]
+    fn normal(&self, pressure: P<E, W>) -> P<E, W> {
+        let c = &self.c;
+        c.piston_area
+            .mul_add(pressure, -c.return_force)
+            .max(P::from_f64(0.0))
+            * c.radius_faces
     }
 
     /// low + step·[ramp(t; up) − ramp(t; down)]: the fuel and pitch schedules of §6.
@@ -860,6 +908,68 @@ impl<E: Element, const W: usize> Group<E, W> {
         (thrust, torque)
     }
 
+    /// MODEL.md §6a at controls u, state y (w = Ωe/Ω_e0, Ωe' =
+    /// `omega_e_rate`) in the regimes `r`: e = 1 − w, raw_k = Fue_k + k_p·e +
+    /// k_i·z, the commands clamped by the held limits, D0_k = dFue_k/dt −
+    /// k_p·Ωe'/Ω_e0, and z' by conditional integration: e, but 0 while both
+    /// commands are clamped on the side e pushes them to, and between 0 and
+    /// e the −D0_k/k_i that holds a sliding command at its limit
+    /// (`model::rhs::FuelLimit`). With k_p = k_i = 0 the raw commands are
+    /// Fue_k bit for bit (0·x + Fue_k is exact).
+    #[inline(always)]
+    fn governor(
+        &self,
+        u: &Controls<E, W>,
+        y: &[P<E, W>; ix::N],
+        w: P<E, W>,
+        omega_e_rate: P<E, W>,
+        r: &Regime<E, W>,
+    ) -> Governor<E, W> {
+        let c = &self.c;
+        let zero = P::from_f64(0.0);
+        let (one, minus) = (P::from_f64(1.0), P::from_f64(-1.0));
+        // 1 − w is exact near w = 1 (Sterbenz), where the governor works.
+        let e = one - w;
+        let raw = [
+            c.ki.mul_add(y[ix::Z], c.kp.mul_add(e, u.fuel1)),
+            c.ki.mul_add(y[ix::Z], c.kp.mul_add(e, u.fuel2)),
+        ];
+        let sign = [r.fuel[0].clamp(minus, one), r.fuel[1].clamp(minus, one)];
+        // Choices between two computed packs are written as blends by 0/1
+        // factors (the same bits: x·1 + y·0 = x for finite y): in the
+        // 8-lane f64 build LLVM compiled such selects of spilled packs as
+        // gathers of lane pointers (`tests/it/codegen.rs`).
+        let flag = |m: Mask<E, W>| P::select(m, one, zero);
+        let clamp =
+            |s: P<E, W>, raw: P<E, W>| raw.mul_add(flag(s.eq(zero)), c.fuel_max * s.max(zero));
+        let de = -(omega_e_rate * c.inv_speed_rated);
+        let drift = [
+            c.kp.mul_add(de, u.fuel_rate[0]),
+            c.kp.mul_add(de, u.fuel_rate[1]),
+        ];
+        // |side| = 2: sliding.
+        let past_one = P::from_f64(1.5);
+        let sliding = [r.fuel[0].abs().gt(past_one), r.fuel[1].abs().gt(past_one)];
+        // The most restrictive sliding command's need −D0_k/k_i, within [0, e].
+        let need = [-(drift[0] * c.inv_ki), -(drift[1] * c.inv_ki)];
+        let f = [flag(sliding[0]), flag(sliding[1])];
+        let a = need[0].mul_add(f[0], need[1] * (one - f[0]));
+        let b = need[1].mul_add(f[1], need[0] * (one - f[1]));
+        let s = sign[0].mul_add(f[0], sign[1] * (one - f[0]));
+        // s·min(s·a, s·b): the smaller need at the maximum, the larger at 0.
+        let slide = (s * (s * a).min(s * b)).max(e.min(zero)).min(e.max(zero));
+        let wound = sign[0].ne(zero) & sign[1].eq(sign[0]) & (sign[0] * e).gt(zero);
+        let fs = f[0].max(f[1]);
+        let fw = flag(wound);
+        Governor {
+            e,
+            raw,
+            command: [clamp(sign[0], raw[0]), clamp(sign[1], raw[1])],
+            drift,
+            z_rate: slide.mul_add(fs, e * ((one - fs) * (one - fw))),
+        }
+    }
+
     /// MODEL.md §7: the derivatives at (t, y) in the regimes `r`, and the
     /// signals of §9.
     #[inline(always)]
@@ -872,27 +982,33 @@ impl<E: Element, const W: usize> Group<E, W> {
         let mode = r.mode;
         let c = &self.c;
         let zero = P::from_f64(0.0);
-        // Engines: T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
-        let shape = (-(c.p3 * w)).mul_add(w, c.p2.mul_add(w, c.p1)).max(zero);
-        let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
         let pl = self.planetary(y, r.owc);
         let engine_torque = y[ix::TE1] + y[ix::TE2];
+        let omega_e_rate = (engine_torque - pl.t_in) * c.inv_je;
+        let gov = self.governor(u, y, w, omega_e_rate, r);
+        // Engines: T_cmd,k = Fue_cmd,k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
+        let shape = (-(c.p3 * w)).mul_add(w, c.p2.mul_add(w, c.p1)).max(zero);
+        let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
 
         let (thrust1, q1) = self.rotor(u.theta1, y[ix::OMEGA_M1]);
         let (thrust2, q2) = self.rotor(u.theta2, y[ix::OMEGA_M2]);
 
         // Friction: slip τ_f = −μ_d·N·m; stuck τ_f = λ.
         let lambda = self.lambda(&pl.q0);
-        let tau_f = P::select(mode.eq(zero), lambda, -c.mu_d * u.normal * mode);
+        let tau_f = P::select(
+            mode.eq(zero),
+            lambda,
+            -c.mu_d * self.normal(u.pressure) * mode,
+        );
         // (ω_S', ω_C') = M⁻¹(Q0 + a2·τ_f).
         let g0 = c.a2[0].mul_add(tau_f, pl.q0[0]);
         let g1 = c.a2[1].mul_add(tau_f, pl.q0[1]);
 
         let mut d = [zero; ix::N];
-        d[ix::TE1] = u.fuel1.mul_add(full, -y[ix::TE1]) * c.inv_lag;
-        d[ix::TE2] = u.fuel2.mul_add(full, -y[ix::TE2]) * c.inv_lag;
-        d[ix::OMEGA_E] = (engine_torque - pl.t_in) * c.inv_je;
+        d[ix::TE1] = gov.command[0].mul_add(full, -y[ix::TE1]) * c.inv_lag;
+        d[ix::TE2] = gov.command[1].mul_add(full, -y[ix::TE2]) * c.inv_lag;
+        d[ix::OMEGA_E] = omega_e_rate;
         d[ix::PHI_IN] = y[ix::OMEGA_E] - y[ix::OMEGA_S];
         d[ix::OMEGA_S] = c.minv[0].mul_add(g0, c.minv[1] * g1);
         d[ix::OMEGA_C] = c.minv[1].mul_add(g0, c.minv[2] * g1);
@@ -901,6 +1017,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         d[ix::PHI2] = pl.mast_in - y[ix::OMEGA_M2];
         d[ix::OMEGA_M1] = (pl.t_m[0] - q1) * c.inv_ir;
         d[ix::OMEGA_M2] = (pl.t_m[1] - q2) * c.inv_ir;
+        d[ix::Z] = gov.z_rate;
 
         let mut s = [zero; sig::N];
         s[sig::ENGINE_SPEED] = y[ix::OMEGA_E];
@@ -1025,7 +1142,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         // (the same operations in the same order as summing at the end, so
         // the same bits) so that f2 and f3 need not live through it.
         let mut inner = *f1;
-        seq!(i in 0..11 {
+        seq!(i in 0..12 {
             inner[i] = two.mul_add(f2[i] + f3[i], f1[i]);
         });
         let inner_energy = two.mul_add(slip(&s2) + slip(&s3), slip(signals));
@@ -1040,11 +1157,11 @@ impl<E: Element, const W: usize> Group<E, W> {
             [zero; ix::N]
         };
         if !E::COMPENSATED {
-            seq!(i in 0..11 {
+            seq!(i in 0..12 {
                 yn[i] = sixth.mul_add(inner[i] + f4[i], y[i]);
             });
         } else {
-            seq!(i in 0..11 {
+            seq!(i in 0..12 {
                 let inc = sixth.mul_add(inner[i] + f4[i], cn[i]);
                 yn[i] = y[i] + inc;
                 cn[i] = inc - (yn[i] - y[i]);
@@ -1059,14 +1176,34 @@ impl<E: Element, const W: usize> Group<E, W> {
         }
     }
 
-    /// The guards of the regimes `r` at state y where the capacity is N (see
+    /// The guards of the regimes `r` at state y under the controls u (see
     /// [`GUARDS`]).
     #[inline(always)]
-    fn guards(&self, r: &Regime<E, W>, y: &[P<E, W>; ix::N], normal: P<E, W>) -> [P<E, W>; GUARDS] {
+    fn guards(
+        &self,
+        r: &Regime<E, W>,
+        y: &[P<E, W>; ix::N],
+        u: &Controls<E, W>,
+    ) -> [P<E, W>; GUARDS] {
         let c = &self.c;
         let pl = self.planetary(y, r.owc);
         let stuck = r.mode.eq(P::from_f64(0.0));
-        let hold = c.mu_s.mul_add(normal, -self.lambda(&pl.q0).abs());
+        let hold = c
+            .mu_s
+            .mul_add(self.normal(u.pressure), -self.lambda(&pl.q0).abs());
+        let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
+        let w = y[ix::OMEGA_E] * c.inv_speed_rated;
+        let gov = self.governor(u, y, w, omega_e_rate, r);
+        let fuel = |side: P<E, W>, raw: P<E, W>, drift: P<E, W>| {
+            let zero = P::from_f64(0.0);
+            let free = (c.fuel_max - raw).min(raw);
+            let clamped = P::select(side.gt(zero), raw - c.fuel_max, -raw);
+            // Sliding along the limit at side s: −s·D0 and s·(D0 + k_i·e).
+            let s = side.clamp(P::from_f64(-1.0), P::from_f64(1.0));
+            let slide = (-(s * drift)).min(s * c.ki.mul_add(gov.e, drift));
+            let sliding = side.abs().gt(P::from_f64(1.5));
+            P::select(side.eq(zero), free, P::select(sliding, slide, clamped))
+        };
         let loaded = r.owc.eq(P::from_f64(OWC_LOADED));
         let separating = r.owc.eq(P::from_f64(OWC_SEPARATING));
         let owc = P::select(
@@ -1078,6 +1215,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             P::select(stuck, hold, r.mode * pl.omega_r2),
             owc,
             P::select(separating, -pl.owc_raw, P::from_f64(1.0)),
+            fuel(r.fuel[0], gov.raw[0], gov.drift[0]),
+            fuel(r.fuel[1], gov.raw[1], gov.drift[1]),
         ]
     }
 
@@ -1093,7 +1232,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     #[inline(always)]
     fn strict(r: &Regime<E, W>) -> [Mask<E, W>; GUARDS] {
         let no = Mask::splat(false);
-        [r.mode.eq(P::from_f64(0.0)), no, no]
+        [r.mode.eq(P::from_f64(0.0)), no, no, no, no]
     }
 
     /// Which guards a pass crossed: those past their threshold at its end.
@@ -1109,6 +1248,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             Self::ended(g1[0], strict[0]),
             Self::ended(g1[1], strict[1]),
             Self::ended(g1[2], strict[2]),
+            Self::ended(g1[3], strict[3]),
+            Self::ended(g1[4], strict[4]),
         ]
     }
 
@@ -1139,10 +1280,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let one = P::from_f64(1.0);
         let kf = P::from_f64(k as f64);
         let dt = P::from_f64(grid.dt);
-        let r = Regime {
-            mode: self.s.mode,
-            owc: self.s.owc,
-        };
+        let r = self.regime();
         let y = self.s.y;
 
         // The first pass, to the lane's kink in this step or the step end.
@@ -1152,9 +1290,9 @@ impl<E: Element, const W: usize> Group<E, W> {
         self.sample(grid, k, &signals);
         let carry = &self.s.carry;
         let sub = self.rk4(kf, zero, stop, dt, &y, carry, &r, u0, (&f1, &signals), flat);
-        let g1 = self.guards(&r, &sub.y, sub.u1.normal);
+        let g1 = self.guards(&r, &sub.y, &sub.u1);
         let crossed = Self::crossed(&r, &g1);
-        if !(kink_here | crossed[0] | crossed[1] | crossed[2]).any() {
+        if !(kink_here | any(&crossed)).any() {
             // No switch and no kink in any lane: the step as it stands.
             self.commit(grid, k, &sub);
             *u0 = sub.u1;
@@ -1169,7 +1307,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     fn commit(&mut self, grid: &Grid, k: usize, sub: &Sub<E, W>) {
         self.add_energy(grid, k, sub.energy, Mask::splat(true));
         let mut finite = Mask::splat(true);
-        seq!(i in 0..11 {
+        seq!(i in 0..12 {
             finite = finite & sub.y[i].is_finite();
         });
         store(self.acc.non_finite | !finite, &mut self.acc.non_finite);
@@ -1210,10 +1348,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                 break;
             }
             let last = pass == PASSES - 1;
-            let r = Regime {
-                mode: self.s.mode,
-                owc: self.s.owc,
-            };
+            let r = self.regime();
             let y = self.s.y;
             let kink_here = self.s.next_kink.eq(kf) & active & Mask::splat(!last);
             let stop = P::select(kink_here, self.s.next_kink_frac, one);
@@ -1222,12 +1357,18 @@ impl<E: Element, const W: usize> Group<E, W> {
                 None => dispatch::pass_rk4(self, kf, phi, stop, dt, &y, &r, &u),
             };
             let strict = Self::strict(&r);
-            let g0 = self.guards(&r, &y, u.normal);
-            let g1 = self.guards(&r, &sub.y, sub.u1.normal);
+            let g0 = self.guards(&r, &y, &u);
+            let g1 = self.guards(&r, &sub.y, &sub.u1);
             let mut crossed = Self::crossed(&r, &g1);
-            for m in &mut crossed {
-                *m = *m & active;
-            }
+            // Per guard, written out (see `crossed`): as a loop over the
+            // five guards LLVM vectorised it across them, with gathers.
+            crossed = [
+                crossed[0] & active,
+                crossed[1] & active,
+                crossed[2] & active,
+                crossed[3] & active,
+                crossed[4] & active,
+            ];
             // Right after a switch of the friction clutch ω_R2 is zero up to
             // its rounding, 4 ulps of |a2x·ω_S| + |a2y·ω_C|; a slip that
             // starts inside that band is a reversal only once it leaves it
@@ -1248,7 +1389,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             } else {
                 [Mask::splat(false); GUARDS]
             };
-            if !last && (crossed[0] | crossed[1] | crossed[2]).any() {
+            if !last && any(&crossed).any() {
                 // The slopes at both ends, again: the start's as the pass's
                 // first stage had it (same inputs, same bits), not carried
                 // through the step loop's fast path.
@@ -1281,11 +1422,19 @@ impl<E: Element, const W: usize> Group<E, W> {
                     let inside = !Self::ended(g0[i], strict[i]);
                     theta[i] = P::select(crossed[i], P::select(inside, found, zero), never);
                 }
-                let earliest = theta[0].min(theta[1]).min(theta[2]);
+                let earliest = theta[0]
+                    .min(theta[1])
+                    .min(theta[2])
+                    .min(theta[3])
+                    .min(theta[4]);
                 let located = earliest.le(one);
-                for i in 0..GUARDS {
-                    fired[i] = located & theta[i].eq(earliest);
-                }
+                fired = [
+                    located & theta[0].eq(earliest),
+                    located & theta[1].eq(earliest),
+                    located & theta[2].eq(earliest),
+                    located & theta[3].eq(earliest),
+                    located & theta[4].eq(earliest),
+                ];
                 if located.any() {
                     let at_event = earliest.mul_add(stop - phi, phi);
                     let redo = dispatch::pass_rk4(self, kf, phi, at_event, dt, &y, &r, &u);
@@ -1369,7 +1518,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             yn[ix::OMEGA_C],
         );
         let lambda = self.lambda(&self.planetary(&ye, owc).q0);
-        let normal = end.u1.normal;
+        let normal = self.normal(end.u1.pressure);
         let holds = lambda.abs().le(c.mu_s * normal);
         let lock = reached & normal.gt(zero) & holds;
         let flip = reached & !lock;
@@ -1383,8 +1532,11 @@ impl<E: Element, const W: usize> Group<E, W> {
         carry[ix::OMEGA_S] = P::select(keep, zero, carry[ix::OMEGA_S]);
         carry[ix::OMEGA_C] = P::select(keep, zero, carry[ix::OMEGA_C]);
 
+        // The fuel limits (§6a): `model::rhs::FuelLimit::next`, then `settle`.
+        let fuel = self.fuel_limits(end, r, &fired);
+
         let mut finite = Mask::splat(true);
-        seq!(i in 0..11 {
+        seq!(i in 0..12 {
             finite = finite & yn[i].is_finite();
         });
         let failed = self.acc.non_finite | (active & !finite);
@@ -1392,13 +1544,15 @@ impl<E: Element, const W: usize> Group<E, W> {
 
         // The signals on both sides of the switch, for the extremes and
         // rates of §9: before it in the regimes r at the pass end, after it
-        // in the new ones at the switched state.
-        let switched = active & (fired[0] | fired[1] | fired[2]);
+        // in the new ones at the switched state (the same values at a fuel
+        // limit, where the right-hand side only has a kink).
+        let switched = active & any(&fired);
         if switched.any() {
             let (_, before) = self.rhs(&end.u1, &end.y, r);
             let after_r = Regime {
                 mode: new_mode,
                 owc,
+                fuel,
             };
             let (_, after) = self.rhs(&end.u1, &yn, &after_r);
             self.sample_switch(grid, k, at, switched, &before, &after);
@@ -1415,12 +1569,85 @@ impl<E: Element, const W: usize> Group<E, W> {
             ),
             at,
         );
-        seq!(i in 0..11 {
+        seq!(i in 0..12 {
             store(P::select(active, yn[i], self.s.y[i]), &mut self.s.y[i]);
             store(P::select(active, carry[i], self.s.carry[i]), &mut self.s.carry[i]);
         });
         store(P::select(active, new_mode, mode), &mut self.s.mode);
         store(P::select(active, owc, r.owc), &mut self.s.owc);
+        store(P::select(active, fuel[0], r.fuel[0]), &mut self.s.fuel[0]);
+        store(P::select(active, fuel[1], r.fuel[1]), &mut self.s.fuel[1]);
+    }
+
+    /// The engines' fuel limits after a pass that ended at `end` with the
+    /// guards `fired`, lane by lane as `model::rhs::FuelLimit::next` and
+    /// `settle` decide them for the reference (see there).
+    #[inline(always)]
+    fn fuel_limits(
+        &self,
+        end: &Sub<E, W>,
+        r: &Regime<E, W>,
+        fired: &[Mask<E, W>; GUARDS],
+    ) -> [P<E, W>; 2] {
+        let c = &self.c;
+        let (zero, one, minus, two) = (
+            P::from_f64(0.0),
+            P::from_f64(1.0),
+            P::from_f64(-1.0),
+            P::from_f64(2.0),
+        );
+        let y = &end.y;
+        let pl = self.planetary(y, r.owc);
+        let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
+        let w = y[ix::OMEGA_E] * c.inv_speed_rated;
+        let g = self.governor(&end.u1, y, w, omega_e_rate, r);
+        let half_max = P::from_f64(0.5) * c.fuel_max;
+        let ki_on = c.ki.gt(zero);
+        // Written per engine with its values, not indexed by k: LLVM
+        // vectorised the indexed form across the two engines (gathers,
+        // `tests/it/codegen.rs`).
+        let next =
+            |now: P<E, W>, other: P<E, W>, raw: P<E, W>, drift: P<E, W>, fired: Mask<E, W>| {
+                let s = now.clamp(minus, one);
+                let other = other.clamp(minus, one);
+                // Free: the nearer limit, clamped or sliding.
+                let reach = P::select(raw.gt(half_max), one, minus);
+                let slides =
+                    other.eq(reach) & (reach * g.e).gt(zero) & ki_on & (reach * drift).lt(zero);
+                let from_free = P::select(slides, two * reach, reach);
+                // Clamped: free, or sliding where freeing z' pushes it out again.
+                let pushed = (s * c.ki.mul_add(g.e, drift)).gt(zero);
+                let held = other.eq(s) & (s * g.e).gt(zero) & ki_on & pushed;
+                let from_clamp = P::select(held, two * s, zero);
+                // Sliding: clamped where the command moves out with z' = 0, else free.
+                let from_slide = P::select((-(s * drift)).le(zero), s, zero);
+                let sliding = now.abs().gt(P::from_f64(1.5));
+                let to = P::select(
+                    now.eq(zero),
+                    from_free,
+                    P::select(sliding, from_slide, from_clamp),
+                );
+                P::select(fired, to, now)
+            };
+        let f0 = next(r.fuel[0], r.fuel[1], g.raw[0], g.drift[0], fired[3]);
+        let f1 = next(r.fuel[1], r.fuel[0], g.raw[1], g.drift[1], fired[4]);
+        // A sliding command whose other engine is not held at its side is clamped.
+        let settle = |side: P<E, W>, other: P<E, W>| {
+            let s = side.clamp(minus, one);
+            let alone = side.abs().gt(P::from_f64(1.5)) & other.clamp(minus, one).ne(s);
+            P::select(alone, s, side)
+        };
+        [settle(f0, f1), settle(f1, f0)]
+    }
+
+    /// The regimes the lanes hold now.
+    #[inline(always)]
+    fn regime(&self) -> Regime<E, W> {
+        Regime {
+            mode: self.s.mode,
+            owc: self.s.owc,
+            fuel: self.s.fuel,
+        }
     }
 
     /// Takes a switch located at (k + at)·dt in the lanes `switched` (§9): the
@@ -1514,10 +1741,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// The sample at t_end, which no step takes.
     fn final_sample(&mut self, grid: &Grid) -> [P<E, W>; sig::N] {
         let u = self.controls(grid.steps);
-        let r = Regime {
-            mode: self.s.mode,
-            owc: self.s.owc,
-        };
+        let r = self.regime();
         let (_, signals) = self.rhs(&u, &self.s.y, &r);
         self.sample(grid, grid.steps, &signals);
         signals
@@ -1607,7 +1831,7 @@ fn dense<E: Element, const W: usize>(
     let bump = theta * tm1;
     let lin = (-two).mul_add(theta, one);
     let mut out = *y0;
-    seq!(i in 0..11 {
+    seq!(i in 0..12 {
         let diff = y1[i] - y0[i];
         let shape = (theta * h).mul_add(f1[i], (tm1 * h).mul_add(f0[i], lin * diff));
         out[i] = bump.mul_add(shape, theta.mul_add(diff, y0[i]));
@@ -1656,7 +1880,7 @@ impl<E: Element, const W: usize> Guard<E, W> for OnPass<'_, E, W> {
         let ut = self
             .group
             .controls_at(self.kf, theta.mul_add(self.span, self.phi));
-        self.group.guards(self.r, &yt, ut.normal)[self.guard]
+        self.group.guards(self.r, &yt, &ut)[self.guard]
     }
 }
 
@@ -1718,7 +1942,7 @@ fn select_sub<E: Element, const W: usize>(
     f: &Sub<E, W>,
 ) -> Sub<E, W> {
     let mut out = *f;
-    seq!(i in 0..11 {
+    seq!(i in 0..12 {
         out.y[i] = P::select(m, t.y[i], f.y[i]);
         out.carry[i] = P::select(m, t.carry[i], f.carry[i]);
     });
@@ -1737,8 +1961,11 @@ fn select_controls<E: Element, const W: usize>(
     Controls {
         fuel1: P::select(m, t.fuel1, f.fuel1),
         fuel2: P::select(m, t.fuel2, f.fuel2),
+        fuel_rate: [
+            P::select(m, t.fuel_rate[0], f.fuel_rate[0]),
+            P::select(m, t.fuel_rate[1], f.fuel_rate[1]),
+        ],
         pressure: P::select(m, t.pressure, f.pressure),
-        normal: P::select(m, t.normal, f.normal),
         theta1: P::select(m, t.theta1, f.theta1),
         theta2: P::select(m, t.theta2, f.theta2),
     }
@@ -1752,10 +1979,31 @@ fn axpy<E: Element, const W: usize>(
     s: P<E, W>,
 ) -> [P<E, W>; ix::N] {
     let mut out = *y;
-    seq!(i in 0..11 {
+    seq!(i in 0..12 {
         out[i] = s.mul_add(f[i], y[i]);
     });
     out
+}
+
+/// Whether any of the guards' masks holds, lane by lane (written out, for
+/// the reason [`Group::crossed`] gives).
+#[inline(always)]
+fn any<E: Element, const W: usize>(m: &[Mask<E, W>; GUARDS]) -> Mask<E, W> {
+    m[0] | m[1] | m[2] | m[3] | m[4]
+}
+
+/// The governor of one evaluation (MODEL.md §6a; `model::rhs::Governor`).
+#[derive(Clone, Copy)]
+struct Governor<E, const W: usize> {
+    e: P<E, W>,
+    /// Fue_k + k_p·e + k_i·z, before the limits.
+    raw: [P<E, W>; 2],
+    /// The commands the engines follow: raw where free, else the limit held.
+    command: [P<E, W>; 2],
+    /// D0_k = dFue_k/dt − k_p·Ωe'/Ω_e0.
+    drift: [P<E, W>; 2],
+    /// z'.
+    z_rate: P<E, W>,
 }
 
 /// The planetary loads of one evaluation.
@@ -1787,7 +2035,7 @@ mod tests {
         let g = Group::<E, 1>::new(|_| model);
         let grid = Grid::of(std::slice::from_ref(model)).unwrap();
         let bits = |u: &Controls<E, 1>| {
-            [u.fuel1, u.fuel2, u.pressure, u.normal, u.theta1, u.theta2].map(|p| p.0[0].to_f64())
+            [u.fuel1, u.fuel2, u.pressure, u.theta1, u.theta2].map(|p| p.0[0].to_f64())
         };
         let mut flat = 0;
         for k in 0..grid.steps {

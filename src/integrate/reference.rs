@@ -12,7 +12,7 @@
 
 use super::dp5;
 use crate::metrics::{Accumulator, EventMetric, Outcome, StatusFlags, grid_time};
-use crate::model::rhs::{ClutchMode, Eval, OwcRegime, sig};
+use crate::model::rhs::{ClutchMode, Eval, FuelLimit, OwcRegime, Regime, sig};
 use crate::model::{Model, ix, schedule};
 
 /// The state with its quadratures: engine work, aerodynamic work, dissipation,
@@ -55,6 +55,10 @@ pub enum EventKind {
     /// The one-way clutch's torque reached zero (loaded → separating) or back.
     Separate,
     Reload,
+    /// An engine's fuel command reached a limit (MODEL.md §6a) and is held
+    /// there, clamped or sliding; or it left the limit.
+    FuelClamp,
+    FuelFree,
 }
 
 impl EventKind {
@@ -65,7 +69,11 @@ impl EventKind {
             EventKind::Unlock => Some(EventMetric::Unlock),
             EventKind::Engage => Some(EventMetric::Engage),
             EventKind::Release => Some(EventMetric::Release),
-            EventKind::SlipReversal | EventKind::Separate | EventKind::Reload => None,
+            EventKind::SlipReversal
+            | EventKind::Separate
+            | EventKind::Reload
+            | EventKind::FuelClamp
+            | EventKind::FuelFree => None,
         }
     }
 }
@@ -113,20 +121,12 @@ pub struct Sample<'a> {
     pub signals: &'a [f64; sig::N],
     /// The continuous state at t (MODEL.md §5).
     pub state: [f64; ix::N],
-    pub mode: ClutchMode,
-    pub owc: OwcRegime,
+    pub regime: Regime,
     pub ledger: Ledger,
 }
 
 /// One Dormand–Prince step of the augmented state.
 type Step = dp5::Step<NQ>;
-
-/// The discrete part of the state: clutch mode and one-way clutch regime.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Regime {
-    mode: ClutchMode,
-    owc: OwcRegime,
-}
 
 struct Integrator<'m> {
     model: &'m Model,
@@ -140,7 +140,7 @@ fn state(y: &Y) -> [f64; ix::N] {
 
 impl Integrator<'_> {
     fn eval(&self, t: f64, y: &Y, r: Regime) -> Eval {
-        self.model.evaluate(t, &state(y), r.mode, r.owc)
+        self.model.evaluate(t, &state(y), r)
     }
 
     /// The derivative of the augmented state.
@@ -169,7 +169,7 @@ impl Integrator<'_> {
 
     /// Event functions of the current regime: positive inside it; the regime
     /// ends where one reaches ≤ 0. Unused slots are +∞.
-    fn guards(&self, t: f64, y: &Y, r: Regime) -> [(f64, Switch); 3] {
+    fn guards(&self, t: f64, y: &Y, r: Regime) -> [(f64, Switch); 5] {
         let e = self.eval(t, y, r);
         let p = &self.model.params;
         let clutch = match r.mode {
@@ -184,16 +184,33 @@ impl Integrator<'_> {
             ),
         };
         let none = (f64::INFINITY, Switch::Release);
-        match r.owc {
-            OwcRegime::Loaded => [clutch, (e.owc_raw, Switch::Separate), none],
+        let [owc, reload] = match r.owc {
+            OwcRegime::Loaded => [(e.owc_raw, Switch::Separate), none],
             // Either δ reaches 0 (release) or the torque turns positive again.
             OwcRegime::Separating => [
-                clutch,
                 (-y[ix::DELTA], Switch::Release),
                 (-e.owc_raw, Switch::Reload),
             ],
-            OwcRegime::Free => [clutch, (e.omega_r1, Switch::Engage), none],
-        }
+            OwcRegime::Free => [(e.omega_r1, Switch::Engage), none],
+        };
+        // §6a: a free command ends at either limit, a clamped one where the
+        // unclamped command comes back inside, a sliding one where either
+        // neighbouring regime would hold it (FuelLimit).
+        let g = &e.governor;
+        let fuel = |k: usize| {
+            let raw = g.raw[k];
+            let s = r.fuel[k].sign();
+            let guard = match r.fuel[k] {
+                FuelLimit::Free => (p.fuel_max - raw).min(raw),
+                FuelLimit::Max => raw - p.fuel_max,
+                FuelLimit::Zero => -raw,
+                FuelLimit::SlideZero | FuelLimit::SlideMax => {
+                    (-s * g.drift[k]).min(s * (g.drift[k] + p.governor_ki * g.e))
+                }
+            };
+            (guard, Switch::Fuel(k))
+        };
+        [clutch, owc, reload, fuel(0), fuel(1)]
     }
 }
 
@@ -206,6 +223,9 @@ enum Switch {
     Reload,
     Release,
     Engage,
+    /// Engine k's command reached a limit, came back from one, or its
+    /// sliding along one ended.
+    Fuel(usize),
 }
 
 /// The driver's limits, each from the problem's scales (t_end, the grid)
@@ -260,6 +280,8 @@ fn scales(model: &Model) -> [f64; NQ] {
     }
     scale[ix::DELTA] = d.owc_preload;
     scale[ix::PHI_IN] = d.high.input_torque / p.shaft_stiffness;
+    // The governor's integral: a 10 % speed error held for a second.
+    scale[ix::Z] = 0.1;
     let work = p.power_max * 2.0 * p.t_end;
     for q in [Q_ENGINE, Q_AERO, Q_DISSIPATION, Q_SLIP] {
         scale[q] = work;
@@ -379,8 +401,7 @@ impl Grid {
                 t: tk,
                 signals: &e.signals,
                 state: state(&yk),
-                mode: r.mode,
-                owc: r.owc,
+                regime: r,
                 ledger,
             });
             self.next_k += 1;
@@ -426,16 +447,18 @@ fn switch(
     kind: Switch,
     projection_loss: &mut f64,
 ) -> (EventKind, Regime) {
-    let e = model.evaluate(te, &state(y), r.mode, r.owc);
+    let e = model.evaluate(te, &state(y), r);
     let p = &model.params;
     let n = e.controls.normal;
-    let regime = |mode: ClutchMode, owc: OwcRegime| Regime { mode, owc };
+    let regime = |mode: ClutchMode, owc: OwcRegime| Regime { mode, owc, ..r };
     match kind {
         Switch::RingStop => {
             let projected = model.lock_projection(&state(y));
-            let lam = model
-                .evaluate(te, &projected, ClutchMode::Stuck, r.owc)
-                .lambda;
+            let stuck = Regime {
+                mode: ClutchMode::Stuck,
+                ..r
+            };
+            let lam = model.evaluate(te, &projected, stuck).lambda;
             if n > 0.0 && lam.abs() <= p.mu_static * n {
                 *projection_loss +=
                     model.stored_energy(&state(y)) - model.stored_energy(&projected);
@@ -457,6 +480,18 @@ fn switch(
             (EventKind::Release, regime(r.mode, OwcRegime::Free))
         }
         Switch::Engage => (EventKind::Engage, regime(r.mode, OwcRegime::Loaded)),
+        Switch::Fuel(k) => {
+            let next = |j: usize| {
+                FuelLimit::next(&r, &e.governor, j, j == k, p.governor_ki, 0.5 * p.fuel_max)
+            };
+            let fuel = FuelLimit::settle([next(0), next(1)]);
+            let kind = if fuel[k] == FuelLimit::Free {
+                EventKind::FuelFree
+            } else {
+                EventKind::FuelClamp
+            };
+            (kind, Regime { fuel, ..r })
+        }
     }
 }
 
@@ -481,10 +516,7 @@ pub fn run_sampled(model: &Model, tol: Tolerance, sampler: &mut dyn FnMut(Sample
 
     let mut y: Y = [0.0; NQ];
     y[..ix::N].copy_from_slice(&model.derived.initial_state(p));
-    let mut r = Regime {
-        mode: ClutchMode::SlipBackward,
-        owc: OwcRegime::Loaded,
-    };
+    let mut r = Regime::INITIAL;
     let t_end = p.t_end;
     let mut t = 0.0;
     let mut h = limits.h_restart;
@@ -648,8 +680,8 @@ mod tests {
         let mut y: Y = [0.0; NQ];
         y[..ix::N].copy_from_slice(&m.derived.initial_state(&m.params));
         let slipping = Regime {
-            mode: ClutchMode::SlipBackward,
             owc: OwcRegime::Separating,
+            ..Regime::INITIAL
         };
         let mut loss = 0.0;
         // Release lands on δ = 0 and frees the one-way clutch.
@@ -684,18 +716,14 @@ mod tests {
             if s.t < lock {
                 let mut y: Y = [0.0; NQ];
                 y[..ix::N].copy_from_slice(&s.state);
-                let r = Regime {
-                    mode: s.mode,
-                    owc: s.owc,
-                };
-                before = Some((s.t, y, r));
+                before = Some((s.t, y, s.regime));
             }
         });
         let (t_lock, mut yl, slipping) = before.expect("samples before the lock");
         assert_ne!(slipping.mode, ClutchMode::Stuck);
         let (kind, r) = switch(&m, t_lock, &mut yl, slipping, Switch::RingStop, &mut loss);
         assert_eq!((kind, r.mode), (EventKind::Lock, ClutchMode::Stuck));
-        let e = m.evaluate(t_lock, &state(&yl), r.mode, r.owc);
+        let e = m.evaluate(t_lock, &state(&yl), r);
         assert!(e.omega_r2.abs() < 1e-9, "ω_R2 = {}", e.omega_r2);
         assert!(loss >= 0.0);
         // Breakaway slips against the holding torque.
@@ -703,9 +731,7 @@ mod tests {
             mode: ClutchMode::Stuck,
             ..slipping
         };
-        let lam = m
-            .evaluate(t_lock, &state(&yl), stuck.mode, stuck.owc)
-            .lambda;
+        let lam = m.evaluate(t_lock, &state(&yl), stuck).lambda;
         let (kind, r) = switch(&m, t_lock, &mut yl, stuck, Switch::Breakaway, &mut loss);
         assert_eq!(kind, EventKind::Unlock);
         assert_eq!(r.mode, ClutchMode::slip(-lam.signum()));

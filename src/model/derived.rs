@@ -5,7 +5,8 @@ use glam::{DMat2, DVec2};
 
 use super::{Params, Rotor};
 
-/// Indices of the 11 continuous state variables (MODEL.md §5).
+/// Indices of the 12 continuous state variables (MODEL.md §5). The governor
+/// integral z came last, so it is last here and the others keep their places.
 pub mod ix {
     pub const TE1: usize = 0;
     pub const TE2: usize = 1;
@@ -18,8 +19,10 @@ pub mod ix {
     pub const PHI2: usize = 8;
     pub const OMEGA_M1: usize = 9;
     pub const OMEGA_M2: usize = 10;
+    /// The speed governor's integral z = ∫e dt (MODEL.md §6a).
+    pub const Z: usize = 11;
     /// Number of continuous states.
-    pub const N: usize = 11;
+    pub const N: usize = 12;
 }
 
 /// The steady hover trim in one gear (MODEL.md §4).
@@ -115,6 +118,8 @@ impl Derived {
         y[ix::PHI2] = self.low.torque / p.mast_stiffness;
         y[ix::OMEGA_M1] = self.low.omega;
         y[ix::OMEGA_M2] = self.low.omega;
+        // z = 0: the trim needs no correction (§6a).
+        y[ix::Z] = 0.0;
         y
     }
 }

@@ -122,6 +122,9 @@ params! {
     p3: "engine.p3" = 1.0, Finite, "engine shape coefficient p3", "";
     engine_lag: "engine.lag" = 0.15, Positive, "fuel-to-torque time constant τ_e", "s";
     engine_inertia: "engine.inertia" = 1.0, Positive, "power turbine + combining gearbox inertia J_e", "kg·m²";
+    governor_kp: "engine.governor.kp" = 1.5, NonNegative, "speed governor proportional gain k_p (fuel per unit speed error)", "";
+    governor_ki: "engine.governor.ki" = 0.3, NonNegative, "speed governor integral gain k_i", "1/s";
+    fuel_max: "engine.fuel_max" = 1.0, Positive, "upper limit of each engine's fuel command", "";
     owc_stiffness: "owc.stiffness" = 2.0e5, Positive, "one-way clutch stiffness k_o", "N·m/rad";
     owc_stiffness_cubic: "owc.stiffness_cubic" = 0.0, NonNegative, "one-way clutch hardening k_o3", "N·m/rad³";
     owc_damping: "owc.damping" = 200.0, NonNegative, "one-way clutch damping c_o", "N·m·s/rad";
@@ -131,7 +134,7 @@ params! {
     mu_static: "clutch.mu_static" = 0.10, NonNegative, "static friction coefficient μ_s", "";
     clutch_radius: "clutch.radius" = 0.15, Positive, "effective friction radius r_e", "m";
     faces: "clutch.faces" = 10.0, Positive, "number of friction faces n", "";
-    pressure_max: "clutch.pressure_max" = 1.2e6, NonNegative, "maximum clutch pressure p_max", "Pa";
+    pressure_max: "clutch.pressure_max" = 1.6e6, NonNegative, "maximum clutch pressure p_max", "Pa";
     t_end: "sim.t_end" = 60.0, Positive, "simulated time", "s";
     dt: "sim.dt" = 1e-3, Positive, "fixed step of the lockstep integrators", "s";
     up_fue1_start: "schedule.up.fue1.start" = 15.0, Finite, "upshift fuel ramp start, engine 1 (Fue1)", "s";

@@ -1,6 +1,6 @@
-//! The f64 equations of motion (MODEL.md §7) with the clutch mode and the
-//! one-way clutch regime explicit, the signals of §9 and the power terms of the
-//! energy ledger (§11). This is the reference integrator's right-hand side; the
+//! The f64 equations of motion (MODEL.md §7) with the clutch mode, the
+//! one-way clutch regime and the fuel commands' limits (§6a) explicit, the
+//! signals of §9 and the power terms of the energy ledger (§11). This is the reference integrator's right-hand side; the
 //! lockstep integrator has its own branch-free twin of §7.
 
 // Index loops over state components mirror the WGSL kernel's.
@@ -51,6 +51,154 @@ pub enum OwcRegime {
     Separating,
     /// δ = 0 and ω_R1 ≥ 0: overrunning, no torque.
     Free,
+}
+
+/// Where one engine's fuel command stands against its limits (MODEL.md §6a):
+/// held through every stage of a (sub)step like the clutch mode, so the
+/// clamp's kinks are switches located inside the step, never met in a stage.
+///
+/// Conditional integration makes z' jump where the second command reaches
+/// a limit, or the first leaves it: z' = e with one command free, 0 with
+/// both clamped. Where neither side keeps the command there (clamped, the
+/// raw command moves back inside; free, the integrator pushes it out again)
+/// the solution slides along the limit (Filippov): the command stays at the
+/// limit and the integrator integrates just enough to hold it there,
+/// z' = −D0/k_i, D0 the raw command's rate with z' = 0. Without the sliding
+/// regimes every integrator would switch endlessly at one instant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FuelLimit {
+    /// Clamped at 0.
+    Zero,
+    /// Between the limits: the command is Fue_k + k_p·e + k_i·z.
+    Free,
+    /// Clamped at `engine.fuel_max`.
+    Max,
+    /// Sliding along 0, or along the maximum (see above).
+    SlideZero,
+    SlideMax,
+}
+
+impl FuelLimit {
+    /// The limit as a number: −1 at 0, 0 free, +1 at the maximum, ±2 sliding
+    /// along them: the lockstep integrators' lane value.
+    pub fn side(self) -> f64 {
+        match self {
+            FuelLimit::Zero => -1.0,
+            FuelLimit::Free => 0.0,
+            FuelLimit::Max => 1.0,
+            FuelLimit::SlideZero => -2.0,
+            FuelLimit::SlideMax => 2.0,
+        }
+    }
+
+    /// The side of the limit held, clamped or sliding: −1, 0 (free) or +1.
+    pub fn sign(self) -> f64 {
+        self.side().clamp(-1.0, 1.0)
+    }
+
+    /// Clamped (`sliding` false) or sliding at the side `s` (±1).
+    fn at(s: f64, sliding: bool) -> FuelLimit {
+        match (s > 0.0, sliding) {
+            (true, false) => FuelLimit::Max,
+            (false, false) => FuelLimit::Zero,
+            (true, true) => FuelLimit::SlideMax,
+            (false, true) => FuelLimit::SlideZero,
+        }
+    }
+
+    /// MODEL.md §6a: engine k's limit after its guard fired (or, with
+    /// `fired` false, as it stands), from the regimes `r` before the
+    /// switch and the governor `g` there. A free command that reached a
+    /// limit (the nearer) is clamped, or slides where the other command is
+    /// already held there and the frozen integrator would let it back at
+    /// once; a clamped one that came back is free, or slides where freeing
+    /// the integrator would push it out at once; a sliding one is clamped
+    /// where the command would move out with z' = 0, free where it moves in
+    /// with z' = e. Then a sliding command whose other engine is no longer
+    /// held at its side is clamped (z' = e keeps it out).
+    pub fn next(r: &Regime, g: &Governor, k: usize, fired: bool, ki: f64, half_max: f64) -> Self {
+        let now = r.fuel[k];
+        let other = r.fuel[1 - k].sign();
+        if !fired {
+            return now;
+        }
+        {
+            match now {
+                FuelLimit::Free => {
+                    let s = if g.raw[k] > half_max { 1.0 } else { -1.0 };
+                    let slides = other == s && s * g.e > 0.0 && ki > 0.0 && s * g.drift[k] < 0.0;
+                    FuelLimit::at(s, slides)
+                }
+                FuelLimit::Zero | FuelLimit::Max => {
+                    let s = now.sign();
+                    let pushed = s * (g.drift[k] + ki * g.e) > 0.0;
+                    if other == s && s * g.e > 0.0 && ki > 0.0 && pushed {
+                        FuelLimit::at(s, true)
+                    } else {
+                        FuelLimit::Free
+                    }
+                }
+                FuelLimit::SlideZero | FuelLimit::SlideMax => {
+                    let s = now.sign();
+                    if -s * g.drift[k] <= 0.0 {
+                        FuelLimit::at(s, false)
+                    } else {
+                        FuelLimit::Free
+                    }
+                }
+            }
+        }
+    }
+
+    /// The sliding commands whose other engine is not held at their side
+    /// any more are clamped (see [`FuelLimit::next`]).
+    pub fn settle(fuel: [FuelLimit; 2]) -> [FuelLimit; 2] {
+        let mut out = fuel;
+        for k in 0..2 {
+            let s = fuel[k].sign();
+            if matches!(fuel[k], FuelLimit::SlideZero | FuelLimit::SlideMax)
+                && fuel[1 - k].sign() != s
+            {
+                out[k] = FuelLimit::at(s, false);
+            }
+        }
+        out
+    }
+}
+
+/// The governor of one evaluation (MODEL.md §6a).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Governor {
+    /// e = (Ω_e0 − Ωe)/Ω_e0.
+    pub e: f64,
+    /// Each engine's unclamped command Fue_k + k_p·e + k_i·z.
+    pub raw: [f64; 2],
+    /// The commands the engines follow: raw where free, else the limit held.
+    pub command: [f64; 2],
+    /// D0_k = dFue_k/dt − k_p·Ωe'/Ω_e0: the raw commands' rates with z' = 0.
+    pub drift: [f64; 2],
+    /// z'.
+    pub z_rate: f64,
+}
+
+/// The discrete state of MODEL.md §5, §6a and §8 that every stage holds:
+/// the friction clutch's mode, the one-way clutch's regime, and each
+/// engine's fuel limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Regime {
+    pub mode: ClutchMode,
+    pub owc: OwcRegime,
+    pub fuel: [FuelLimit; 2],
+}
+
+impl Regime {
+    /// The initial state's (§5): slipping backwards, the one-way clutch
+    /// loaded, both fuel commands between their limits.
+    pub const INITIAL: Regime = Regime {
+        mode: ClutchMode::SlipBackward,
+        owc: OwcRegime::Loaded,
+        fuel: [FuelLimit::Free; 2],
+    };
 }
 
 /// Names of the signals of MODEL.md §9, in their order.
@@ -109,33 +257,39 @@ pub struct Eval {
     pub omega_r2: f64,
     /// −(k_o δ + k_o3 δ³) − c_o ω_R1: the one-way clutch torque before max(0, ·).
     pub owc_raw: f64,
+    /// The governor's commands, their rates and z' (§6a).
+    pub governor: Governor,
     pub powers: Powers,
 }
 
 impl Model {
-    /// MODEL.md §7 at time t, state y, clutch mode and one-way clutch regime.
-    pub fn evaluate(&self, t: f64, y: &[f64; ix::N], mode: ClutchMode, owc: OwcRegime) -> Eval {
+    /// MODEL.md §7 at time t, state y, in the regimes `r`.
+    pub fn evaluate(&self, t: f64, y: &[f64; ix::N], r: Regime) -> Eval {
         let (p, d) = (&self.params, &self.derived);
+        let (mode, owc) = (r.mode, r.owc);
         let c = schedule::controls(p, d, t);
 
-        // Engines: w = Ωe/Ω_e0, T_cmd,k = Fue_k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²).
+        // Input shaft.
+        let mut deriv = [0.0; ix::N];
+        let slip_in = y[ix::OMEGA_E] - y[ix::OMEGA_S];
+        let t_in = p.shaft_stiffness * y[ix::PHI_IN] + p.shaft_damping * slip_in;
+        let engine_torque = y[ix::TE1] + y[ix::TE2];
+        deriv[ix::OMEGA_E] = (engine_torque - t_in) / p.engine_inertia;
+        deriv[ix::PHI_IN] = slip_in;
+
         let w = y[ix::OMEGA_E] / p.speed_rated;
+        let governor = self.governor(&c, y, r, deriv[ix::OMEGA_E]);
+
+        // Engines: T_cmd,k = Fue_cmd,k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²).
         let shape = if w > 0.0 {
             (p.p1 + p.p2 * w - p.p3 * w * w).max(0.0)
         } else {
             0.0
         };
         let full = d.torque_rated * shape;
-        let mut deriv = [0.0; ix::N];
-        deriv[ix::TE1] = (c.fuel1 * full - y[ix::TE1]) / p.engine_lag;
-        deriv[ix::TE2] = (c.fuel2 * full - y[ix::TE2]) / p.engine_lag;
-
-        // Input shaft.
-        let slip_in = y[ix::OMEGA_E] - y[ix::OMEGA_S];
-        let t_in = p.shaft_stiffness * y[ix::PHI_IN] + p.shaft_damping * slip_in;
-        let engine_torque = y[ix::TE1] + y[ix::TE2];
-        deriv[ix::OMEGA_E] = (engine_torque - t_in) / p.engine_inertia;
-        deriv[ix::PHI_IN] = slip_in;
+        deriv[ix::TE1] = (governor.command[0] * full - y[ix::TE1]) / p.engine_lag;
+        deriv[ix::TE2] = (governor.command[1] * full - y[ix::TE2]) / p.engine_lag;
+        deriv[ix::Z] = governor.z_rate;
 
         // Masts and rotors.
         let mast_in = y[ix::OMEGA_C] / p.mast_ratio;
@@ -215,7 +369,64 @@ impl Model {
             omega_r1,
             omega_r2,
             owc_raw,
+            governor,
             powers,
+        }
+    }
+
+    /// MODEL.md §6a under the controls c at state y in the regimes r, with
+    /// Ωe' = `omega_e_rate`: e = (Ω_e0 − Ωe)/Ω_e0 = 1 − Ωe/Ω_e0, the raw
+    /// commands Fue_k + k_p·e + k_i·z, the commands clamp(raw, 0, fuel_max)
+    /// by the held limits, and z' by conditional integration: e, but 0 while
+    /// both commands are clamped on the side e pushes them to, and between 0
+    /// and e what holds a sliding command at its limit ([`FuelLimit`]).
+    pub fn governor(
+        &self,
+        c: &Controls,
+        y: &[f64; ix::N],
+        r: Regime,
+        omega_e_rate: f64,
+    ) -> Governor {
+        let p = &self.params;
+        let e = 1.0 - y[ix::OMEGA_E] / p.speed_rated;
+        let correction = p.governor_kp * e + p.governor_ki * y[ix::Z];
+        let raw = [c.fuel1 + correction, c.fuel2 + correction];
+        let de = -omega_e_rate / p.speed_rated;
+        let drift = c.fuel_rate.map(|rate| rate + p.governor_kp * de);
+        let command = [0, 1].map(|k| match r.fuel[k].sign() {
+            s if s > 0.0 => p.fuel_max,
+            s if s < 0.0 => 0.0,
+            _ => raw[k],
+        });
+        let sliding = |k: usize| matches!(r.fuel[k], FuelLimit::SlideZero | FuelLimit::SlideMax);
+        let z_rate = if sliding(0) || sliding(1) {
+            // The most restrictive of the sliding commands' needs, within [0, e].
+            let need = |k: usize| -drift[k] / p.governor_ki;
+            let s = if sliding(0) {
+                r.fuel[0].sign()
+            } else {
+                r.fuel[1].sign()
+            };
+            let mut z = f64::INFINITY * s;
+            for k in (0..2).filter(|&k| sliding(k)) {
+                z = if s > 0.0 {
+                    z.min(need(k))
+                } else {
+                    z.max(need(k))
+                };
+            }
+            z.clamp(e.min(0.0), e.max(0.0))
+        } else {
+            let s = r.fuel[0].sign();
+            let wound = s != 0.0 && r.fuel[1].sign() == s && s * e > 0.0;
+            if wound { 0.0 } else { e }
+        };
+        Governor {
+            e,
+            raw,
+            command,
+            drift,
+            z_rate,
         }
     }
 
@@ -258,7 +469,7 @@ mod tests {
     fn trim_is_steady() {
         let m = Model::default();
         let y = m.derived.initial_state(&m.params);
-        let e = m.evaluate(0.0, &y, ClutchMode::SlipBackward, OwcRegime::Loaded);
+        let e = m.evaluate(0.0, &y, Regime::INITIAL);
         let p = &m.params;
         let scale = [
             m.derived.low.input_torque / p.engine_lag,
@@ -272,6 +483,8 @@ mod tests {
             m.derived.low.omega,
             m.derived.low.torque / p.rotor_inertia,
             m.derived.low.torque / p.rotor_inertia,
+            // z' = e = 1 − Ωe/Ω_e0, exactly 0 at Ωe = Ω_e0.
+            f64::MIN_POSITIVE,
         ];
         for i in 0..ix::N {
             assert!(
@@ -286,6 +499,60 @@ mod tests {
         assert_eq!(e.signals[sig::FRICTION_TORQUE], 0.0);
         // Steady low gear: ω_S/ω_C = i_low.
         assert!((y[ix::OMEGA_S] / y[ix::OMEGA_C] - p.ratio_low).abs() < 1e-12);
+    }
+
+    /// §6a and §11: the high-gear trim (clutch locked, one-way clutch free,
+    /// the controls between the shifts) is steady with e = 0 and z = 0 under
+    /// the governor, as the low-gear one is: z' = e = 0 exactly, and the
+    /// commands are the trim's Fue_H.
+    #[test]
+    fn high_gear_trim_is_steady_under_the_governor() {
+        let p = crate::model::Params {
+            governor_kp: 3.0,
+            governor_ki: 2.0,
+            ..Default::default()
+        };
+        let m = Model::new(p).unwrap();
+        let (p, d) = (&m.params, &m.derived);
+        let mut y = d.initial_state(p);
+        let t_in = d.high.input_torque;
+        y[ix::TE1] = t_in / 2.0;
+        y[ix::TE2] = t_in / 2.0;
+        y[ix::PHI_IN] = t_in / p.shaft_stiffness;
+        y[ix::OMEGA_C] = p.speed_rated / p.ratio_high;
+        y[ix::DELTA] = 0.0;
+        y[ix::PHI1] = d.high.torque / p.mast_stiffness;
+        y[ix::PHI2] = d.high.torque / p.mast_stiffness;
+        y[ix::OMEGA_M1] = d.high.omega;
+        y[ix::OMEGA_M2] = d.high.omega;
+        let r = Regime {
+            mode: ClutchMode::Stuck,
+            owc: OwcRegime::Free,
+            ..Regime::INITIAL
+        };
+        // Between the shifts: every upshift ramp done, no downshift begun.
+        let e = m.evaluate(30.0, &y, r);
+        assert_eq!(e.deriv[ix::Z], 0.0);
+        assert_eq!(e.governor.raw, [d.high.fuel; 2]);
+        let torque = t_in / p.engine_lag;
+        for (i, scale) in [
+            (ix::TE1, torque),
+            (ix::TE2, torque),
+            (ix::OMEGA_E, t_in / p.engine_inertia),
+            (ix::OMEGA_M1, d.high.torque / p.rotor_inertia),
+            (ix::OMEGA_M2, d.high.torque / p.rotor_inertia),
+        ] {
+            assert!(
+                e.deriv[i].abs() <= 256.0 * f64::EPSILON * scale,
+                "derivative {i} = {} (scale {scale})",
+                e.deriv[i]
+            );
+        }
+        // The low gear's under the same gains.
+        let y0 = d.initial_state(p);
+        let e0 = m.evaluate(0.0, &y0, Regime::INITIAL);
+        assert_eq!(e0.deriv[ix::Z], 0.0);
+        assert_eq!(e0.governor.raw, [d.low.fuel; 2]);
     }
 
     /// §3: (Q − K_d ω²R⁴/4)·ω = T·u, and the quadratic reproduces the trim inflow.

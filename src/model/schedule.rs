@@ -8,6 +8,9 @@ use super::{Derived, Params};
 pub struct Controls {
     pub fuel1: f64,
     pub fuel2: f64,
+    /// dFue_k/dt, the fuel schedules' slopes (right-sided at a ramp's ends):
+    /// what the governor's sliding mode needs (MODEL.md §6a).
+    pub fuel_rate: [f64; 2],
     /// Clutch pressure p, Pa.
     pub pressure: f64,
     /// Clutch normal capacity N = max(0, A_p·p − F_ret)·r_e·n (friction torque = μ·N).
@@ -19,6 +22,16 @@ pub struct Controls {
 /// ramp(t; t0, d) = clamp((t − t0)/d, 0, 1).
 pub fn ramp(t: f64, t0: f64, d: f64) -> f64 {
     ((t - t0) / d).clamp(0.0, 1.0)
+}
+
+/// d/dt ramp(t; t0, d): 1/d on [t0, t0 + d), else 0 (the right-sided slope).
+pub fn ramp_rate(t: f64, t0: f64, d: f64) -> f64 {
+    let s = (t - t0) / d;
+    if (0.0..1.0).contains(&s) {
+        1.0 / d
+    } else {
+        0.0
+    }
 }
 
 /// exp_ramp(t; t0, d, κ) = (1 − e^(−κ s))/(1 − e^(−κ)), s = ramp(t; t0, d); κ = 0 is s.
@@ -38,6 +51,10 @@ pub fn controls(p: &Params, d: &Derived, t: f64) -> Controls {
             + (d.high.fuel - d.low.fuel)
                 * (ramp(t, up, p.up_fue_duration) - ramp(t, down, p.down_duration))
     };
+    let fuel_rate = |up: f64, down: f64| {
+        (d.high.fuel - d.low.fuel)
+            * (ramp_rate(t, up, p.up_fue_duration) - ramp_rate(t, down, p.down_duration))
+    };
     let pitch = |up: f64, down: f64| {
         d.low.theta
             + (d.high.theta - d.low.theta)
@@ -50,6 +67,10 @@ pub fn controls(p: &Params, d: &Derived, t: f64) -> Controls {
     Controls {
         fuel1: fuel(p.up_fue1_start, p.down_fue1_start),
         fuel2: fuel(p.up_fue2_start, p.down_fue2_start),
+        fuel_rate: [
+            fuel_rate(p.up_fue1_start, p.down_fue1_start),
+            fuel_rate(p.up_fue2_start, p.down_fue2_start),
+        ],
         pressure,
         normal: normal_capacity(p, pressure),
         theta1: pitch(p.up_pit1_start, p.down_pit1_start),

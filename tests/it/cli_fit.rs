@@ -217,7 +217,7 @@ fn fit_codes_a_sweep_by_its_factor_bounds() {
         "--factors",
         "tha,thb,thc",
         "--response",
-        "up.engine_speed.overshoot",
+        "up.engine_speed.dip",
         "--model",
         "auto",
         "--json",

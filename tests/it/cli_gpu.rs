@@ -198,7 +198,7 @@ fn validate_paper_sweeps() {
     ]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("up.engine_speed.overshoot") && text.contains("3 runs: within tolerance"),
+        text.contains("up.engine_speed.dip") && text.contains("3 runs: within tolerance"),
         "{text}"
     );
 }

@@ -162,7 +162,7 @@ fn run_without_a_spec_runs_both_paper_pipelines() {
     let report = std::fs::read_to_string(dir.path().join("paper-upshift-bbd/report.md")).unwrap();
     assert!(
         report.contains(
-            "**Ha (surface optimum)** sits on the edge of the factor box: tha at its upper bound 18, thb at its lower bound 12, thc at its upper bound 12."
+            "**Ha (surface optimum)** sits on the edge of the factor box: tha at its upper bound 18, thb at its upper bound 13, thc at its lower bound 9."
         ),
         "{report}"
     );
@@ -286,9 +286,9 @@ fn the_simulator_optimum_is_never_worse_than_the_surfaces() {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
     let terms = [
-        (col("up.engine_speed.overshoot"), 628.3),
+        (col("up.engine_speed.dip"), 628.3),
         (col("up.rotor_speed.peak_rate"), 3.558),
-        (col("up.friction_torque.overshoot"), 831.0),
+        (col("up.friction_torque.rise"), 831.0),
     ];
     let values: Vec<f64> = lines
         .map(|l| {
@@ -335,19 +335,19 @@ fn constraints_hold_at_the_optimum_and_infeasible_is_reported() {
         r#"
 [[objective]]
 name = "calm"
-minimize = [{ response = "up.friction_torque.overshoot", scale = 831.0 }]
-constraints = ["thb <= tha - 4.5", "up.engine_speed.overshoot <= 160"]
+minimize = [{ response = "up.friction_torque.rise", scale = 831.0 }]
+constraints = ["thb <= tha - 4.5", "up.engine_speed.dip <= 160"]
 
 [[objective]]
 name = "impossible"
-minimize = [{ response = "up.friction_torque.overshoot", scale = 831.0 }]
-constraints = ["up.engine_speed.overshoot <= 1"]
+minimize = [{ response = "up.friction_torque.rise", scale = 831.0 }]
+constraints = ["up.engine_speed.dip <= 1"]
 
 [[objective]]
 name = "desired"
 desirability = [
-    { response = "up.friction_torque.overshoot", goal = "minimize", low = 380.0, high = 420.0 },
-    { response = "up.engine_speed.overshoot", goal = "target", target = 160.0, low = 140.0, high = 190.0, importance = 5 },
+    { response = "up.friction_torque.rise", goal = "minimize", low = 640.0, high = 745.0 },
+    { response = "up.engine_speed.dip", goal = "target", target = 150.0, low = 140.0, high = 165.0, importance = 5 },
 ]
 "#,
     );
@@ -358,9 +358,7 @@ desirability = [
         v["x"]["thb"].as_f64().unwrap(),
     );
     assert!(thb <= tha - 4.5 + 1e-6, "{tha} {thb}");
-    let e = v["predicted"]["up.engine_speed.overshoot"]
-        .as_f64()
-        .unwrap();
+    let e = v["predicted"]["up.engine_speed.dip"].as_f64().unwrap();
     assert!(e <= 160.0 + 1e-6, "{e}");
     let v = optimize_json(&spec, &["--data", s(&data), "--objective", "impossible"]);
     assert_eq!(v["status"], "infeasible");
@@ -377,7 +375,7 @@ fn the_pareto_front_trades_one_response_for_the_other() {
     let dir = tempfile::tempdir().unwrap();
     let data = upshift_data(dir.path());
     let spec = root("sweeps/paper-upshift-bbd.toml");
-    let (a, b) = ("up.engine_speed.overshoot", "up.rotor_speed.peak_rate");
+    let (a, b) = ("up.engine_speed.dip", "up.rotor_speed.peak_rate");
     let o = shiftsweep(&[
         "optimize",
         s(&spec),

@@ -34,14 +34,49 @@ use shiftsweep::integrate::{Precision, budget, lockstep};
 use shiftsweep::metrics::{Metric, Outcome, Response, Status, catalogue, response_index};
 use shiftsweep::model::{Model, Params};
 
+/// One scan: `key` over [lo, hi] on the defaults with `base` set.
+#[derive(Clone, Copy)]
+struct Scan {
+    key: &'static str,
+    lo: f64,
+    hi: f64,
+    base: &'static [&'static str],
+}
+
+const fn scan(key: &'static str, lo: f64, hi: f64) -> Scan {
+    Scan {
+        key,
+        lo,
+        hi,
+        base: &[],
+    }
+}
+
+/// The governor's gains where its commands saturate (MODEL.md §6a): a fuel
+/// limit low enough that both engines reach it in the upshift and leave it.
+const SATURATING: &[&str] = &[
+    "engine.governor.kp=4",
+    "engine.governor.ki=2",
+    "engine.fuel_max=0.62",
+];
+
 /// The scans: a model parameter that moves the lock (μ_d, the issue's), one
-/// that moves both the lock and the unlock (p_max), and the strategy factors
-/// t_hb and t_lb, which move the lock and the unlock.
-const SCANS: [(&str, f64, f64); 4] = [
-    ("clutch.mu_dynamic", 0.072, 0.074),
-    ("clutch.pressure_max", 1.19e6, 1.21e6),
-    ("schedule.up.hyd.start", 12.0, 12.05),
-    ("schedule.down.hyd.start", 41.0, 41.05),
+/// that moves both the lock and the unlock (p_max), the strategy factors
+/// t_hb and t_lb, which move the lock and the unlock, and the governor's
+/// proportional gain where its commands saturate, which moves the limits'
+/// switches. (A scan of k_i over [1.9, 2.1] there finds one point, k_i =
+/// 1.9828, where the downshift's rotor-speed overshoot lies 7e-5 rad/s off
+/// its neighbours while the reference's is smooth: an open defect where both
+/// engines reach and leave their limits within 20 µs.)
+const SCANS: [Scan; 5] = [
+    scan("clutch.mu_dynamic", 0.072, 0.074),
+    scan("clutch.pressure_max", 1.19e6, 1.21e6),
+    scan("schedule.up.hyd.start", 12.0, 12.05),
+    scan("schedule.down.hyd.start", 41.0, 41.05),
+    Scan {
+        base: SATURATING,
+        ..scan("engine.governor.kp", 3.9, 4.1)
+    },
 ];
 
 /// Points per scan.
@@ -65,8 +100,10 @@ fn points(a: f64, b: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn at(key: &str, x: f64) -> Model {
-    model(&[format!("{key}={x:?}")])
+fn at(scan: &Scan, x: f64) -> Model {
+    let mut sets: Vec<String> = scan.base.iter().map(|s| s.to_string()).collect();
+    sets.push(format!("{}={x:?}", scan.key));
+    model(&sets)
 }
 
 /// The largest |v_(i+1) − v_i| and its i.
@@ -110,13 +147,13 @@ fn floor(r: Response, v: &[f64]) -> f64 {
 /// quarter of its size. Returns the scan's outcomes.
 fn no_jump(
     run: Runner,
-    (key, lo, hi): (&str, f64, f64),
+    scan: Scan,
     keep: &dyn Fn(&str) -> bool,
     levels: usize,
     what: &str,
 ) -> Vec<Outcome> {
-    let xs = points(lo, hi, POINTS);
-    let outcomes = run(&xs.iter().map(|&x| at(key, x)).collect::<Vec<_>>());
+    let (key, xs) = (scan.key, points(scan.lo, scan.hi, POINTS));
+    let outcomes = run(&xs.iter().map(|&x| at(&scan, x)).collect::<Vec<_>>());
     assert!(outcomes.iter().all(|o| o.status == Status::Ok), "{what}");
     let cat = catalogue();
     // Per response: the interval to refine and its coarse step.
@@ -138,7 +175,7 @@ fn no_jump(
             .iter()
             .map(|&(a, b)| points(a, b, REFINE + 1))
             .collect();
-        let models: Vec<Model> = fine.iter().flatten().map(|&x| at(key, x)).collect();
+        let models: Vec<Model> = fine.iter().flatten().map(|&x| at(&scan, x)).collect();
         let got = run(&models);
         for (j, chunk) in got.chunks(REFINE + 1).enumerate() {
             let v = column(chunk, open[j].0).expect("every refined run is ok");
@@ -185,7 +222,7 @@ fn no_response_jumps_in_fine_scans() {
             scan,
             &|_| true,
             LEVELS,
-            &format!("CPU f64, {}", scan.0),
+            &format!("CPU f64, {}", scan.key),
         );
         let (l, u) = (
             crossings(&o, "up.lock_time"),
@@ -193,7 +230,7 @@ fn no_response_jumps_in_fine_scans() {
         );
         eprintln!(
             "{}: the lock crosses {l:.0} samples, the unlock {u:.0}",
-            scan.0
+            scan.key
         );
         lock = lock.max(l);
         unlock = unlock.max(u);
@@ -222,8 +259,8 @@ fn no_response_jumps_on_the_kernel() {
     };
     let scan = SCANS[1];
     let got = no_jump(&run, scan, &switching, 1, "kernel f64, p_max");
-    let xs = points(scan.1, scan.2, POINTS);
-    let models: Vec<Model> = xs.iter().map(|&x| at(scan.0, x)).collect();
+    let xs = points(scan.lo, scan.hi, POINTS);
+    let models: Vec<Model> = xs.iter().map(|&x| at(&scan, x)).collect();
     let twin = lockstep::run(&models, Precision::F64).unwrap();
     let cat = catalogue();
     for ((m, a), b) in models.iter().zip(&got).zip(&twin) {

@@ -97,7 +97,17 @@ fn wgsl_layouts_match() {
             let state = StateLayout::of(&variant.record);
             for (name, host, len) in [
                 ("Consts", consts, RunConsts::<f32>::LEN),
-                ("PerRun", per_run, variant.varying.pick(&[0.0; 122]).len()),
+                (
+                    "PerRun",
+                    per_run,
+                    variant
+                        .varying
+                        .pick(&vec![
+                            0.0;
+                            shiftsweep::integrate::consts::RunConsts::<u32>::LEN
+                        ])
+                        .len(),
+                ),
                 ("RunState", offsets(state.members()), state.elements()),
             ] {
                 let (wgsl, size) = members(&module, name);
@@ -259,8 +269,8 @@ fn state_budget(module: &naga::Module) -> usize {
             .unwrap_or_else(|| panic!("the kernel has no type {name}"));
         ty.inner.size(module.to_ctx()) as usize
     };
-    // `Regime` is two reals in either precision.
-    let real = size("Regime") / 2;
+    // `Regime` is four reals in either precision.
+    let real = size("Regime") / 4;
     let stage = size("Sub") + size("Eval") + size("Controls") + shiftsweep::model::ix::N * real;
     REGISTERS - stage / 4
 }
@@ -499,6 +509,26 @@ fn plan_models(file: &str) -> Vec<Model> {
     (0..plan.runs()).map(|r| plan.model(r)).collect()
 }
 
+/// The seed's 34 strategies with the governor's commands saturating (both
+/// limits reached and left, sliding along them: MODEL.md §6a).
+fn saturating_models() -> Vec<Model> {
+    let mut out = plan_models("paper-upshift-bbd.toml");
+    out.extend(plan_models("paper-downshift-bbd.toml"));
+    out.into_iter()
+        .map(|m| {
+            let mut p = m.params;
+            for o in [
+                "engine.governor.kp=4",
+                "engine.governor.ki=2",
+                "engine.fuel_max=0.62",
+            ] {
+                p.apply_override(o).unwrap();
+            }
+            Model::new(p).unwrap()
+        })
+        .collect()
+}
+
 /// `n` points drawn uniformly over a grid sweep's factor ranges.
 fn random_points(file: &str, n: usize, seed: u64) -> Vec<Model> {
     shiftsweep::bench::points(&load(file), n, seed)
@@ -603,6 +633,7 @@ fn kernel_matches_twin_and_budget() {
         "downshift grid",
         random_points("downshift-grid.toml", 128, 12),
     ));
+    sets.push(("saturating governor", saturating_models()));
     for (what, models) in &sets {
         let k = g.run(models, &|_| {}).unwrap();
         let twin = lockstep::run(models, Precision::F32).unwrap();
@@ -694,11 +725,14 @@ fn split_batch_equals_one_batch() {
 /// to N·u of its scale over the N steps of a run (6.7e-12 at 1 ms), and so
 /// may a signal's extreme, by N·u·C_s (the scaled budget's drift is
 /// relative to the response's value, for an overshoot far below its
-/// signal's); a rate by that over dt.
+/// signal's), times the budget's factor 7 for the amplification through the
+/// lightly damped modes and, since MODEL.md §6a, the governor's loop (an
+/// overshoot of the rotor speed under a saturating governor measured 2.5
+/// N·u·C_s apart on lavapipe); a rate by that over dt.
 pub fn f64_twin_tolerance(m: &Model, response: Response, value: f64) -> f64 {
     let scaled =
         budget::f32_tolerance(m, response, value, 0.0) * f64::EPSILON / f64::from(f32::EPSILON);
-    let drift = m.params.steps() as f64 * f64::EPSILON / 2.0;
+    let drift = 7.0 * m.params.steps() as f64 * f64::EPSILON / 2.0;
     match response {
         Response::Signal { signal, metric, .. } => {
             let c = budget::condition_scales(m)[signal];

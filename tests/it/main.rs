@@ -11,6 +11,8 @@ mod cli_gpu;
 mod cli_optimize;
 mod codegen;
 mod continuity;
+mod fidelity;
+mod governor;
 mod gpu;
 mod map;
 mod objectives;

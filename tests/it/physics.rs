@@ -69,7 +69,7 @@ fn gear_ratios() {
     let mut locked_samples = 0;
     reference::run_sampled(&m, tol(1e-10), &mut |s| {
         let ratio = s.state[ix::OMEGA_S] / s.state[ix::OMEGA_C];
-        if s.mode == ClutchMode::Stuck {
+        if s.regime.mode == ClutchMode::Stuck {
             locked_samples += 1;
             assert!((ratio - p.ratio_high).abs() < 1e-9, "t = {}: {ratio}", s.t);
         }

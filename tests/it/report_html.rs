@@ -234,7 +234,7 @@ fn a_cubic_and_a_robust_sweeps_pages_agree_with_their_fits() {
     )
     .replace("model = \"quadratic\"", "model = \"cubic\"")
         + "\n[[objective]]\nname = \"smooth\"\ndesirability = [\n\
-        { response = \"up.friction_torque.overshoot\", goal = \"minimize\", low = 380.0, high = 420.0 },\n\
+        { response = \"up.friction_torque.rise\", goal = \"minimize\", low = 640.0, high = 745.0 },\n\
         { response = \"up.lock_time\", goal = \"target\", target = 13.1, low = 13.0, high = 13.3, weight = 2, importance = 5 },\n]\n";
     let spec = dir.path().join("cubic.toml");
     std::fs::write(&spec, cubic).unwrap();
@@ -259,7 +259,7 @@ fn a_cubic_and_a_robust_sweeps_pages_agree_with_their_fits() {
     let d = dom(&browser, &dir.path().join("robust/report.html"), "");
     let shown = elements(visible(&d), "data-prediction");
     assert!(
-        shown.contains_key("up.engine_speed.overshoot.p95") && shown.contains_key("ok_fraction"),
+        shown.contains_key("up.engine_speed.dip.p95") && shown.contains_key("ok_fraction"),
         "{:?}",
         shown.keys()
     );

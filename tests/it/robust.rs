@@ -264,9 +264,9 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
         .collect();
     assert_eq!(table.len(), 3, "{report}");
     let columns = [
-        "up.engine_speed.overshoot.p95",
+        "up.engine_speed.dip.p95",
         "up.rotor_speed.peak_rate.p95",
-        "up.friction_torque.overshoot.p95",
+        "up.friction_torque.rise.p95",
         "ok_fraction",
     ];
     for (row, strategy) in table.iter().zip(["nominal", "robust", "saving"]) {
@@ -299,9 +299,9 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
     let (ok, _) = cell("robust", "ok_fraction");
     assert!(ok >= 0.99, "robust ok_fraction {ok}");
     for r in [
-        "up.engine_speed.overshoot",
+        "up.engine_speed.dip",
         "up.rotor_speed.peak_rate",
-        "up.friction_torque.overshoot",
+        "up.friction_torque.rise",
     ] {
         let png = out.join(format!("plots/ecdf-Ha-{r}.png"));
         assert!(png.is_file(), "{}", png.display());
