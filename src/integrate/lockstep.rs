@@ -689,6 +689,27 @@ struct Regime<E, const W: usize> {
     mode: P<E, W>,
     owc: P<E, W>,
     fuel: [P<E, W>; 2],
+    /// What the governor reads of the fuel limits, worked out once per pass
+    /// rather than at every stage.
+    held: Held<E, W>,
+}
+
+/// The fuel limits as the governor's right-hand side uses them (see
+/// [`Group::governor`]); 0/1 factors, not masks, for its blends.
+#[derive(Clone, Copy)]
+struct Held<E, const W: usize> {
+    /// 1 where a command is sliding along its limit.
+    sliding: [P<E, W>; 2],
+    /// The first sliding command's side (engine 1's where both slide).
+    s: P<E, W>,
+    /// 1 where either command slides.
+    any_sliding: P<E, W>,
+    /// Both commands' side where they are clamped on the same one, else 0.
+    both: P<E, W>,
+    /// 1 where a command is free.
+    free: [P<E, W>; 2],
+    /// The limit a clamped command holds (0 where free or at 0).
+    cap: [P<E, W>; 2],
 }
 
 /// One RK4 (sub)step from fraction φ to `stop` of step k.
@@ -927,47 +948,92 @@ impl<E: Element, const W: usize> Group<E, W> {
     ) -> Governor<E, W> {
         let c = &self.c;
         let zero = P::from_f64(0.0);
-        let (one, minus) = (P::from_f64(1.0), P::from_f64(-1.0));
+        let one = P::from_f64(1.0);
         // 1 − w is exact near w = 1 (Sterbenz), where the governor works.
         let e = one - w;
         let raw = [
             c.ki.mul_add(y[ix::Z], c.kp.mul_add(e, u.fuel1)),
             c.ki.mul_add(y[ix::Z], c.kp.mul_add(e, u.fuel2)),
         ];
-        let sign = [r.fuel[0].clamp(minus, one), r.fuel[1].clamp(minus, one)];
         // Choices between two computed packs are written as blends by 0/1
         // factors (the same bits: x·1 + y·0 = x for finite y): in the
         // 8-lane f64 build LLVM compiled such selects of spilled packs as
         // gathers of lane pointers (`tests/it/codegen.rs`).
-        let flag = |m: Mask<E, W>| P::select(m, one, zero);
-        let clamp =
-            |s: P<E, W>, raw: P<E, W>| raw.mul_add(flag(s.eq(zero)), c.fuel_max * s.max(zero));
+        let h = &r.held;
         let de = -(omega_e_rate * c.inv_speed_rated);
         let drift = [
             c.kp.mul_add(de, u.fuel_rate[0]),
             c.kp.mul_add(de, u.fuel_rate[1]),
         ];
-        // |side| = 2: sliding.
-        let past_one = P::from_f64(1.5);
-        let sliding = [r.fuel[0].abs().gt(past_one), r.fuel[1].abs().gt(past_one)];
         // The most restrictive sliding command's need −D0_k/k_i, within [0, e].
         let need = [-(drift[0] * c.inv_ki), -(drift[1] * c.inv_ki)];
-        let f = [flag(sliding[0]), flag(sliding[1])];
+        let f = h.sliding;
         let a = need[0].mul_add(f[0], need[1] * (one - f[0]));
         let b = need[1].mul_add(f[1], need[0] * (one - f[1]));
-        let s = sign[0].mul_add(f[0], sign[1] * (one - f[0]));
+        let s = h.s;
         // s·min(s·a, s·b): the smaller need at the maximum, the larger at 0.
         let slide = (s * (s * a).min(s * b)).max(e.min(zero)).min(e.max(zero));
-        let wound = sign[0].ne(zero) & sign[1].eq(sign[0]) & (sign[0] * e).gt(zero);
-        let fs = f[0].max(f[1]);
-        let fw = flag(wound);
+        // Wound up: both clamped on the side e pushes them to.
+        let fw = Self::flag((h.both * e).gt(zero));
+        let fs = h.any_sliding;
         Governor {
             e,
             raw,
-            command: [clamp(sign[0], raw[0]), clamp(sign[1], raw[1])],
+            command: [
+                raw[0].mul_add(h.free[0], h.cap[0]),
+                raw[1].mul_add(h.free[1], h.cap[1]),
+            ],
             drift,
             z_rate: slide.mul_add(fs, e * ((one - fs) * (one - fw))),
         }
+    }
+
+    /// The fuel limits `fuel` as the governor reads them ([`Held`]).
+    #[inline(always)]
+    fn held(&self, fuel: [P<E, W>; 2]) -> Held<E, W> {
+        let (zero, one, minus) = (P::from_f64(0.0), P::from_f64(1.0), P::from_f64(-1.0));
+        let sign = [fuel[0].clamp(minus, one), fuel[1].clamp(minus, one)];
+        // |side| = 2: sliding.
+        let past_one = P::from_f64(1.5);
+        let sliding = [
+            Self::flag(fuel[0].abs().gt(past_one)),
+            Self::flag(fuel[1].abs().gt(past_one)),
+        ];
+        let same = sign[0].ne(zero) & sign[1].eq(sign[0]);
+        Held {
+            sliding,
+            s: sign[0].mul_add(sliding[0], sign[1] * (one - sliding[0])),
+            any_sliding: sliding[0].max(sliding[1]),
+            both: P::select(same, sign[0], zero),
+            free: [Self::flag(sign[0].eq(zero)), Self::flag(sign[1].eq(zero))],
+            cap: [
+                self.c.fuel_max * sign[0].max(zero),
+                self.c.fuel_max * sign[1].max(zero),
+            ],
+        }
+    }
+
+    /// 1 where `m` holds, else 0. Helpers of the step loop are functions, not
+    /// closures: a closure does not inherit the loop's target features, so
+    /// LLVM kept it out of line and called libm's fmaf from it.
+    #[inline(always)]
+    fn flag(m: Mask<E, W>) -> P<E, W> {
+        P::select(m, P::from_f64(1.0), P::from_f64(0.0))
+    }
+
+    /// Guard 3 or 4 (MODEL.md §6a) of a command `raw` at limit `side` with
+    /// drift D0 and speed error `e`: free, min(fuel_max − raw, raw); clamped,
+    /// raw − fuel_max or −raw; sliding at s, min(−s·D0, s·(D0 + k_i·e)).
+    #[inline(always)]
+    fn fuel_guard(&self, side: P<E, W>, raw: P<E, W>, drift: P<E, W>, e: P<E, W>) -> P<E, W> {
+        let c = &self.c;
+        let zero = P::from_f64(0.0);
+        let free = (c.fuel_max - raw).min(raw);
+        let clamped = P::select(side.gt(zero), raw - c.fuel_max, -raw);
+        let s = side.clamp(P::from_f64(-1.0), P::from_f64(1.0));
+        let slide = (-(s * drift)).min(s * c.ki.mul_add(e, drift));
+        let sliding = side.abs().gt(P::from_f64(1.5));
+        P::select(side.eq(zero), free, P::select(sliding, slide, clamped))
     }
 
     /// MODEL.md §7: the derivatives at (t, y) in the regimes `r`, and the
@@ -1194,16 +1260,6 @@ impl<E: Element, const W: usize> Group<E, W> {
         let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
         let gov = self.governor(u, y, w, omega_e_rate, r);
-        let fuel = |side: P<E, W>, raw: P<E, W>, drift: P<E, W>| {
-            let zero = P::from_f64(0.0);
-            let free = (c.fuel_max - raw).min(raw);
-            let clamped = P::select(side.gt(zero), raw - c.fuel_max, -raw);
-            // Sliding along the limit at side s: −s·D0 and s·(D0 + k_i·e).
-            let s = side.clamp(P::from_f64(-1.0), P::from_f64(1.0));
-            let slide = (-(s * drift)).min(s * c.ki.mul_add(gov.e, drift));
-            let sliding = side.abs().gt(P::from_f64(1.5));
-            P::select(side.eq(zero), free, P::select(sliding, slide, clamped))
-        };
         let loaded = r.owc.eq(P::from_f64(OWC_LOADED));
         let separating = r.owc.eq(P::from_f64(OWC_SEPARATING));
         let owc = P::select(
@@ -1215,8 +1271,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             P::select(stuck, hold, r.mode * pl.omega_r2),
             owc,
             P::select(separating, -pl.owc_raw, P::from_f64(1.0)),
-            fuel(r.fuel[0], gov.raw[0], gov.drift[0]),
-            fuel(r.fuel[1], gov.raw[1], gov.drift[1]),
+            self.fuel_guard(r.fuel[0], gov.raw[0], gov.drift[0], gov.e),
+            self.fuel_guard(r.fuel[1], gov.raw[1], gov.drift[1], gov.e),
         ]
     }
 
@@ -1553,6 +1609,7 @@ impl<E: Element, const W: usize> Group<E, W> {
                 mode: new_mode,
                 owc,
                 fuel,
+                held: self.held(fuel),
             };
             let (_, after) = self.rhs(&end.u1, &yn, &after_r);
             self.sample_switch(grid, k, at, switched, &before, &after);
@@ -1590,54 +1647,69 @@ impl<E: Element, const W: usize> Group<E, W> {
         fired: &[Mask<E, W>; GUARDS],
     ) -> [P<E, W>; 2] {
         let c = &self.c;
+        let y = &end.y;
+        let pl = self.planetary(y, r.owc);
+        let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
+        let w = y[ix::OMEGA_E] * c.inv_speed_rated;
+        let g = self.governor(&end.u1, y, w, omega_e_rate, r);
+        // Written per engine with its values, not indexed by k: LLVM
+        // vectorised the indexed form across the two engines (gathers,
+        // `tests/it/codegen.rs`).
+        let f0 = self.next_fuel(r.fuel[0], r.fuel[1], g.raw[0], g.drift[0], g.e, fired[3]);
+        let f1 = self.next_fuel(r.fuel[1], r.fuel[0], g.raw[1], g.drift[1], g.e, fired[4]);
+        [Self::settle(f0, f1), Self::settle(f1, f0)]
+    }
+
+    /// One engine's fuel limit after a pass: `now` where its guard did not
+    /// fire, else the next limit (`FuelLimit::next`), `other` the other
+    /// engine's, `raw`, `drift` and `e` the governor's at the pass end.
+    #[inline(always)]
+    fn next_fuel(
+        &self,
+        now: P<E, W>,
+        other: P<E, W>,
+        raw: P<E, W>,
+        drift: P<E, W>,
+        e: P<E, W>,
+        fired: Mask<E, W>,
+    ) -> P<E, W> {
+        let c = &self.c;
         let (zero, one, minus, two) = (
             P::from_f64(0.0),
             P::from_f64(1.0),
             P::from_f64(-1.0),
             P::from_f64(2.0),
         );
-        let y = &end.y;
-        let pl = self.planetary(y, r.owc);
-        let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
-        let w = y[ix::OMEGA_E] * c.inv_speed_rated;
-        let g = self.governor(&end.u1, y, w, omega_e_rate, r);
-        let half_max = P::from_f64(0.5) * c.fuel_max;
         let ki_on = c.ki.gt(zero);
-        // Written per engine with its values, not indexed by k: LLVM
-        // vectorised the indexed form across the two engines (gathers,
-        // `tests/it/codegen.rs`).
-        let next =
-            |now: P<E, W>, other: P<E, W>, raw: P<E, W>, drift: P<E, W>, fired: Mask<E, W>| {
-                let s = now.clamp(minus, one);
-                let other = other.clamp(minus, one);
-                // Free: the nearer limit, clamped or sliding.
-                let reach = P::select(raw.gt(half_max), one, minus);
-                let slides =
-                    other.eq(reach) & (reach * g.e).gt(zero) & ki_on & (reach * drift).lt(zero);
-                let from_free = P::select(slides, two * reach, reach);
-                // Clamped: free, or sliding where freeing z' pushes it out again.
-                let pushed = (s * c.ki.mul_add(g.e, drift)).gt(zero);
-                let held = other.eq(s) & (s * g.e).gt(zero) & ki_on & pushed;
-                let from_clamp = P::select(held, two * s, zero);
-                // Sliding: clamped where the command moves out with z' = 0, else free.
-                let from_slide = P::select((-(s * drift)).le(zero), s, zero);
-                let sliding = now.abs().gt(P::from_f64(1.5));
-                let to = P::select(
-                    now.eq(zero),
-                    from_free,
-                    P::select(sliding, from_slide, from_clamp),
-                );
-                P::select(fired, to, now)
-            };
-        let f0 = next(r.fuel[0], r.fuel[1], g.raw[0], g.drift[0], fired[3]);
-        let f1 = next(r.fuel[1], r.fuel[0], g.raw[1], g.drift[1], fired[4]);
-        // A sliding command whose other engine is not held at its side is clamped.
-        let settle = |side: P<E, W>, other: P<E, W>| {
-            let s = side.clamp(minus, one);
-            let alone = side.abs().gt(P::from_f64(1.5)) & other.clamp(minus, one).ne(s);
-            P::select(alone, s, side)
-        };
-        [settle(f0, f1), settle(f1, f0)]
+        let s = now.clamp(minus, one);
+        let other = other.clamp(minus, one);
+        // Free: the nearer limit, clamped or sliding.
+        let reach = P::select(raw.gt(P::from_f64(0.5) * c.fuel_max), one, minus);
+        let slides = other.eq(reach) & (reach * e).gt(zero) & ki_on & (reach * drift).lt(zero);
+        let from_free = P::select(slides, two * reach, reach);
+        // Clamped: free, or sliding where freeing z' pushes it out again.
+        let pushed = (s * c.ki.mul_add(e, drift)).gt(zero);
+        let held = other.eq(s) & (s * e).gt(zero) & ki_on & pushed;
+        let from_clamp = P::select(held, two * s, zero);
+        // Sliding: clamped where the command moves out with z' = 0, else free.
+        let from_slide = P::select((-(s * drift)).le(zero), s, zero);
+        let sliding = now.abs().gt(P::from_f64(1.5));
+        let to = P::select(
+            now.eq(zero),
+            from_free,
+            P::select(sliding, from_slide, from_clamp),
+        );
+        P::select(fired, to, now)
+    }
+
+    /// A sliding command whose other engine is not held at its side is
+    /// clamped (`FuelLimit::settle`).
+    #[inline(always)]
+    fn settle(side: P<E, W>, other: P<E, W>) -> P<E, W> {
+        let (one, minus) = (P::from_f64(1.0), P::from_f64(-1.0));
+        let s = side.clamp(minus, one);
+        let alone = side.abs().gt(P::from_f64(1.5)) & other.clamp(minus, one).ne(s);
+        P::select(alone, s, side)
     }
 
     /// The regimes the lanes hold now.
@@ -1647,6 +1719,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             mode: self.s.mode,
             owc: self.s.owc,
             fuel: self.s.fuel,
+            held: self.held(self.s.fuel),
         }
     }
 
