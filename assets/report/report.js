@@ -129,9 +129,11 @@
   }
 
   /** Whether x meets the constraints, within the optimiser's FEASIBILITY
-   *  relative to each bound (NaN, a response without a surface, fails). */
+   *  relative to each constraint's magnitude (the larger of |b| and its left
+   *  side at the box centre, as the program wrote it); NaN, a response
+   *  without a surface, fails. */
   function feasible(o, x) {
-    return excesses(o, x).every((g, k) => g <= D.feasibility * Math.max(Math.abs(o.constraints[k].bound), 1));
+    return excesses(o, x).every((g, k) => g <= D.feasibility * o.constraints[k].scale);
   }
 
   // ---- the fragment: #tha=16.5&thb=13 --------------------------------------
@@ -144,8 +146,9 @@
     messages.appendChild(p);
   }
 
-  /** Sets the current point from the fragment; a name that is no factor or
-   *  a value outside its bounds is said on the page, not ignored. */
+  /** Sets the current point from the fragment; a name that is no factor, a
+   *  value outside its bounds or a part that does not decode is said on the
+   *  page, not ignored, and the valid parts still apply. */
   function readFragment() {
     messages.querySelectorAll("[data-error]").forEach((e) => e.remove());
     F.forEach((f, j) => (current[j] = 0.5 * (f.low + f.high)));
@@ -154,8 +157,15 @@
     for (const part of h.split("&")) {
       if (!part) continue;
       const eq = part.indexOf("=");
-      const k = decodeURIComponent(eq < 0 ? part : part.slice(0, eq));
-      const v = eq < 0 ? "" : decodeURIComponent(part.slice(eq + 1));
+      let k;
+      let v;
+      try {
+        k = decodeURIComponent(eq < 0 ? part : part.slice(0, eq));
+        v = eq < 0 ? "" : decodeURIComponent(part.slice(eq + 1));
+      } catch (e) {
+        say(`The link's part "${part}" is not valid percent-encoding; it is ignored.`, "bad-encoding");
+        continue;
+      }
       const j = F.findIndex((f) => f.name === k);
       if (j < 0) {
         say(`The link names "${k}", which is not a factor (the factors: ${F.map((f) => f.name).join(", ")}).`, "unknown-factor");
@@ -278,7 +288,6 @@
   }
 
   const profiler = document.getElementById("profiler");
-  const cells = []; // { svg, j, draw }
   const readouts = []; // redraws of the readouts
 
   /** A dragged value on a grid of a thousandth of the factor's range, so
@@ -303,7 +312,7 @@
       const t = (e.clientX - box.left - (PAD * box.width) / CW) / (box.width * (1 - (2 * PAD) / CW));
       const f = F[j];
       current[j] = snap(f, f.low + t * (f.high - f.low));
-      update(true);
+      update(false);
     };
     svg.addEventListener("pointerdown", (e) => {
       down = true;
@@ -311,7 +320,15 @@
       set(e);
     });
     svg.addEventListener("pointermove", (e) => down && set(e));
-    svg.addEventListener("pointerup", () => (down = false));
+    // The link is written once, when the drag ends: browsers rate-limit
+    // history.replaceState (Safari throws after ~100 calls in 10 s).
+    const end = () => {
+      if (!down) return;
+      down = false;
+      writeFragment();
+    };
+    svg.addEventListener("pointerup", end);
+    svg.addEventListener("pointercancel", end);
   }
 
   function responseRow(table, r) {
@@ -430,6 +447,13 @@
       const input = html("input", { type: "number", min: f.low, max: f.high, step: "any", "data-factor": f.name }, label);
       html("span", { class: "unit" }, label, ` ${f.unit || ""} [${f.low}, ${f.high}]`);
       input.addEventListener("change", () => {
+        // An empty box (cleared, or a partial number the browser cannot
+        // read, which it reports as "") leaves the point where it is:
+        // Number("") would be 0.
+        if (input.value.trim() === "") {
+          input.value = current[j];
+          return;
+        }
         const x = Number(input.value);
         messages.querySelectorAll("[data-error]").forEach((e) => e.remove());
         if (!Number.isFinite(x) || x < f.low || x > f.high) {
@@ -520,6 +544,35 @@
 
   let explorerDraw = () => {};
 
+  /** Hatches the cells where `bad` holds on the colour map's canvas (one
+   *  clip path and one set of diagonals, not a shape per cell); returns how
+   *  many cells it hatched. */
+  function hatch(ctx, bad, cellW) {
+    let count = 0;
+    ctx.save();
+    ctx.beginPath();
+    for (let i = 0; i < GRID; i++) {
+      for (let j = 0; j < GRID; j++) {
+        if (!bad[i][j]) continue;
+        ctx.rect(i * cellW, SIZE - (j + 1) * cellW, cellW + 0.5, cellW + 0.5);
+        count++;
+      }
+    }
+    if (count > 0) {
+      ctx.clip();
+      ctx.beginPath();
+      for (let d = -SIZE; d < SIZE; d += 8) {
+        ctx.moveTo(d, SIZE);
+        ctx.lineTo(d + SIZE, 0);
+      }
+      ctx.strokeStyle = "rgba(0, 0, 0, 0.45)";
+      ctx.lineWidth = 2;
+      ctx.stroke();
+    }
+    ctx.restore();
+    return count;
+  }
+
   function buildExplorer() {
     const host = document.getElementById("explorer");
     if (F.length < 2) {
@@ -545,8 +598,12 @@
     if (firstUsed) pickR.value = firstUsed.name;
     const W = ML + SIZE + MR;
     const H = MT + SIZE + MB;
-    const wrap = html("div", { class: "map", style: `width:${W}px;height:${H}px` }, host);
-    const canvas = html("canvas", { width: SIZE, height: SIZE, style: `left:${ML}px;top:${MT}px` }, wrap);
+    // Sizes through the CSSOM, not `style` attributes, which the page's
+    // Content-Security-Policy refuses.
+    const wrap = html("div", { class: "map" }, host);
+    Object.assign(wrap.style, { width: `${W}px`, height: `${H}px` });
+    const canvas = html("canvas", { width: SIZE, height: SIZE }, wrap);
+    Object.assign(canvas.style, { left: `${ML}px`, top: `${MT}px` });
     const outer = el("svg", { viewBox: `0 0 ${W} ${H}`, width: W, height: H, class: "overlay" }, wrap);
     const axes = el("g", {}, outer);
     const svg = el("g", { transform: `translate(${ML},${MT})` }, outer);
@@ -603,14 +660,7 @@
           ctx.fillRect(i * cellW, SIZE - (j + 1) * cellW, cellW + 0.5, cellW + 0.5);
         }
       }
-      const defs = el("defs", {}, svg);
-      const pat = el("pattern", { id: "hatch", width: 8, height: 8, patternUnits: "userSpaceOnUse", patternTransform: "rotate(45)" }, defs);
-      el("line", { x1: 0, y1: 0, x2: 0, y2: 8, class: "hatchline" }, pat);
-      for (let i = 0; i < GRID; i++) {
-        for (let j = 0; j < GRID; j++) {
-          if (bad[i][j]) el("rect", { x: i * cellW, y: SIZE - (j + 1) * cellW, width: cellW + 0.5, height: cellW + 0.5, fill: "url(#hatch)" }, svg);
-        }
-      }
+      canvas.setAttribute("data-hatched", String(hatch(ctx, bad, cellW)));
       const sx = (i) => (i + 0.5) * cellW;
       const sy = (j) => SIZE - (j + 0.5) * cellW;
       for (let k = 1; k < 10; k++) {
@@ -650,13 +700,28 @@
   // ---- the self-check -----------------------------------------------------------
 
   /** Evaluates the page's polynomials at every design point the program
-   *  wrote a prediction for; the worst relative difference goes to
-   *  #selfcheck. */
+   *  wrote a prediction for, and its objectives and their feasibility at
+   *  every marked point (the optima, the baseline); the worst relative
+   *  difference goes to #selfcheck, and a feasibility the page judges
+   *  otherwise fails it. */
   function selfCheck() {
     let worst = 0;
     let where = "";
     let count = 0;
     const rel = (a, b) => (a === b ? 0 : Math.abs(a - b) / Math.max(Math.abs(b), Number.MIN_VALUE));
+    for (const m of D.marks) {
+      for (const o of O) {
+        const want = m.objectives[o.name];
+        const got = objective(o, m.x).value;
+        const e = want.value === null ? (Number.isFinite(got) ? Infinity : 0) : Number.isFinite(got) ? rel(got, want.value) : Infinity;
+        const agrees = feasible(o, m.x) === want.feasible;
+        count += 2;
+        if (!(e <= worst) || !agrees) {
+          worst = agrees ? e : Infinity;
+          where = `${o.name} at ${m.name} (${m.kind})${agrees ? "" : ": feasibility differs"}`;
+        }
+      }
+    }
     for (const r of R) {
       for (const c of r.check || []) {
         const p = predict(r, c.x);
@@ -679,8 +744,8 @@
     s.setAttribute("data-count", String(count));
     s.className = ok ? "pass" : "fail";
     s.textContent = ok
-      ? `Self-check passed: the page's polynomials reproduce the program's ${count} predictions at the design points (worst relative difference ${worst.toExponential(1)}).`
-      : `Self-check FAILED: the page's polynomials differ from the program's predictions by ${worst.toExponential(3)} relative (${where}). Do not trust this page's numbers.`;
+      ? `Self-check passed: the page's polynomials and objectives reproduce the program's ${count} predictions at the design points and objective values and feasibilities at the marked points (worst relative difference ${worst.toExponential(1)}).`
+      : `Self-check FAILED: the page's numbers differ from the program's by ${worst.toExponential(3)} relative (${where}). Do not trust this page's numbers.`;
   }
 
   // ---- the whole page ----------------------------------------------------------

@@ -156,16 +156,28 @@ mod imp {
         black_box((x, i));
     }
 
+    /// The instruction that zeroes a register of the width: `vxorps` on ymm
+    /// (AVX), `vpxord` on zmm (AVX-512F; `vxorps zmm` would need AVX512DQ,
+    /// which the timing does not check).
+    macro_rules! zero {
+        ("ymm") => {
+            "vxorps "
+        };
+        ("zmm") => {
+            "vpxord "
+        };
+    }
+
     /// Twelve FMA chains `r_k ← r_k·m + c` on registers `$r`0–11, with m
     /// and c in `$r`12 and `$r`13, all zero.
     macro_rules! fmas {
-        ($r:literal) => {
+        ($r:tt) => {
             fmas!($r; "0" "1" "2" "3" "4" "5" "6" "7" "8" "9" "10" "11")
         };
-        ($r:literal; $($k:literal)*) => {
+        ($r:tt; $($k:literal)*) => {
             concat!(
-                "vxorps ", $r, "12, ", $r, "12, ", $r, "12\n",
-                "vxorps ", $r, "13, ", $r, "13, ", $r, "13\n",
+                zero!($r), $r, "12, ", $r, "12, ", $r, "12\n",
+                zero!($r), $r, "13, ", $r, "13, ", $r, "13\n",
                 "2:\n",
                 $("vfmadd231ps ", $r, $k, ", ", $r, "12, ", $r, "13\n",)*
                 "dec rcx\n",
@@ -177,12 +189,12 @@ mod imp {
     /// Sixteen stores of register `$r`0: to `{p}` and to the 15 `$w`-byte
     /// slots after it.
     macro_rules! stores {
-        ($r:literal, $w:literal) => {
+        ($r:tt, $w:literal) => {
             stores!($r, $w; "1" "2" "3" "4" "5" "6" "7" "8" "9" "10" "11" "12" "13" "14" "15")
         };
-        ($r:literal, $w:literal; $($k:literal)*) => {
+        ($r:tt, $w:literal; $($k:literal)*) => {
             concat!(
-                "vxorps ", $r, "0, ", $r, "0, ", $r, "0\n",
+                zero!($r), $r, "0, ", $r, "0, ", $r, "0\n",
                 "2:\n",
                 "vmovups [{p}], ", $r, "0\n",
                 $("vmovups [{p} + ", $w, "*", $k, "], ", $r, "0\n",)*
@@ -216,7 +228,8 @@ mod imp {
 
     #[target_feature(enable = "avx512f")]
     unsafe fn fma_512(mut i: u64) {
-        // SAFETY: as above.
+        // SAFETY: registers only; every instruction is AVX-512F (`vpxord`,
+        // `vfmadd231ps zmm`), which the caller checked.
         unsafe {
             asm!(
                 fmas!("zmm"),
@@ -247,7 +260,9 @@ mod imp {
     #[target_feature(enable = "avx512f")]
     unsafe fn store_512(mut i: u64) {
         let mut slots = Slots([0; 16 * 64]);
-        // SAFETY: the stores stay inside `slots` (16 × 64 bytes).
+        // SAFETY: the stores stay inside `slots` (16 × 64 bytes); every
+        // instruction is AVX-512F (`vpxord`, `vmovups zmm`), which the caller
+        // checked.
         unsafe {
             asm!(
                 stores!("zmm", "64"),
@@ -258,6 +273,21 @@ mod imp {
             );
         }
         black_box((&slots, i));
+    }
+
+    /// The 512-bit loops use AVX-512F instructions only (the processor is
+    /// checked for avx512f alone): no `vxorps`/`vandps`/`vorps` on zmm,
+    /// which are AVX512DQ.
+    #[cfg(test)]
+    #[test]
+    fn the_512_bit_loops_need_only_avx512f() {
+        for text in [fmas!("zmm"), stores!("zmm", "64")] {
+            for dq in ["vxorps", "vandps", "vorps", "vxorpd"] {
+                assert!(!text.contains(dq), "{dq} in {text}");
+            }
+            assert!(text.contains("vpxord zmm"), "{text}");
+        }
+        assert!(fmas!("ymm").contains("vxorps ymm"));
     }
 }
 

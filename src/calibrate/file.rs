@@ -63,7 +63,7 @@ struct ParameterSpec {
     #[serde(default)]
     start: Option<f64>,
     #[serde(default)]
-    scale: Option<String>,
+    scale: Scale,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -152,10 +152,14 @@ pub struct Factor {
     pub key: String,
 }
 
-/// How a parameter is searched: its optimisation coordinate u ∈ [0, 1].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How a parameter is searched: its optimisation coordinate u ∈ [0, 1]
+/// (`scale = "linear"`, the default, or `"log"`; another value is an error
+/// naming both).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Scale {
     /// u = (θ − low)/(high − low).
+    #[default]
     Linear,
     /// u = ln(θ/low)/ln(high/low).
     Log,
@@ -456,11 +460,7 @@ impl Builder {
                     p.low, p.high
                 )));
             }
-            let scale = match p.scale.as_deref() {
-                None | Some("linear") => Scale::Linear,
-                Some("log") => Scale::Log,
-                Some(s) => return Err(fail(format!("scale `{s}`: expected `linear` or `log`"))),
-            };
+            let scale = p.scale;
             if scale == Scale::Log && p.low <= 0.0 {
                 return Err(fail(format!("scale `log` needs low > 0, not {}", p.low)));
             }

@@ -28,14 +28,42 @@ pub struct Profile {
     pub high95: Option<f64>,
 }
 
+/// What a profile says of its parameter: which ends of the 95 % interval
+/// it found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Verdict {
+    /// Both ends.
+    #[serde(rename = "identifiable")]
+    Identifiable,
+    /// The upper end only.
+    #[serde(rename = "open below")]
+    OpenBelow,
+    /// The lower end only.
+    #[serde(rename = "open above")]
+    OpenAbove,
+    /// Neither.
+    #[serde(rename = "flat")]
+    Flat,
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Verdict::Identifiable => "identifiable",
+            Verdict::OpenBelow => "open below",
+            Verdict::OpenAbove => "open above",
+            Verdict::Flat => "flat",
+        })
+    }
+}
+
 impl Profile {
-    /// `identifiable`, `open below`, `open above` or `flat`.
-    pub fn verdict(&self) -> &'static str {
+    pub fn verdict(&self) -> Verdict {
         match (self.low95, self.high95) {
-            (Some(_), Some(_)) => "identifiable",
-            (None, Some(_)) => "open below",
-            (Some(_), None) => "open above",
-            (None, None) => "flat",
+            (Some(_), Some(_)) => Verdict::Identifiable,
+            (None, Some(_)) => Verdict::OpenBelow,
+            (Some(_), None) => Verdict::OpenAbove,
+            (None, None) => Verdict::Flat,
         }
     }
 }

@@ -48,7 +48,7 @@ pub struct Uncertainty {
     pub se: Vec<f64>,
     pub low95: Vec<f64>,
     pub high95: Vec<f64>,
-    pub covariance: Vec<Vec<f64>>,
+    pub covariance: Mat<f64>,
     pub correlation: Vec<Vec<f64>>,
     /// Singular values of the scaled Jacobian, largest first (p of them; 0
     /// where there are fewer residuals than parameters).
@@ -100,22 +100,27 @@ pub fn analyse(
     let jac = Mat::<f64>::from_fn(n, p, |i, j| jac_u[(i, j)] / dtheta[j]);
     let (sigma, v) = svd(&jac);
     let cutoff = f64::EPSILON * (n.max(p) as f64) * sigma[0];
-    let mut covariance = vec![vec![0.0; p]; p];
-    for (s, vec) in sigma.iter().zip(&v) {
-        for a in 0..p {
-            for b in 0..p {
-                let term = vec[a] * vec[b];
-                covariance[a][b] += if *s > cutoff {
-                    s2 * term / (s * s)
-                } else if a == b && term.abs() > 1e-12 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                };
+    // C = s²·(JᵀJ)⁺ = V·diag(s²/σᵢ²)·Vᵀ over the directions above the
+    // cutoff; a parameter that moves along a null direction has C_jj = ∞.
+    let vm = Mat::<f64>::from_fn(p, p, |a, i| v[i][a]);
+    let weights = Mat::<f64>::from_fn(p, p, |i, k| {
+        if i == k && sigma[i] > cutoff {
+            s2 / (sigma[i] * sigma[i])
+        } else {
+            0.0
+        }
+    });
+    let mut covariance = &vm * &weights * vm.transpose();
+    for (i, vec) in v.iter().enumerate() {
+        if sigma[i] <= cutoff {
+            for (j, x) in vec.iter().enumerate() {
+                if x * x > 1e-12 {
+                    covariance[(j, j)] = f64::INFINITY;
+                }
             }
         }
     }
-    let se: Vec<f64> = (0..p).map(|j| covariance[j][j].sqrt()).collect();
+    let se: Vec<f64> = (0..p).map(|j| covariance[(j, j)].sqrt()).collect();
     let correlation = (0..p)
         .map(|a| {
             (0..p)
@@ -123,7 +128,7 @@ pub fn analyse(
                     if a == b {
                         1.0
                     } else {
-                        covariance[a][b] / (se[a] * se[b])
+                        covariance[(a, b)] / (se[a] * se[b])
                     }
                 })
                 .collect()

@@ -216,10 +216,10 @@ use shiftsweep::rsm::fit::FitError;
 use shiftsweep::sensitivity::study::StudyError;
 use shiftsweep::slurm::SlurmError;
 use shiftsweep::sweep::SpecError;
+use shiftsweep::sweep::error::RunError;
 use shiftsweep::sweep::merge::MergeError;
 use shiftsweep::sweep::meta::MetaError;
 use shiftsweep::sweep::plan::PlanError;
-use shiftsweep::sweep::run::RunError;
 use shiftsweep::sweep::shard::ShardEnvError;
 
 classify!(Input: Usage, SpecError, PlanError, ParamError, DataError, TableError, FitError,

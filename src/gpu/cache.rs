@@ -4,7 +4,8 @@
 //! adapter under the user's cache directory, which wgpu checks against the
 //! adapter and driver before it uses it.
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 /// The environment variable that names the cache directory; empty turns the
 /// cache off. Unset: `$XDG_CACHE_HOME/shiftsweep`, else `~/.cache/shiftsweep`.
@@ -51,31 +52,36 @@ impl DiskCache {
         &self.cache
     }
 
-    /// Writes the cache's data after a pipeline was built: to a file of
-    /// this process renamed into place, so that no process reads half of
-    /// one. A failure costs only the next process's compilation, so it is
-    /// a warning.
+    /// Writes the cache's data after a pipeline was built: through a
+    /// uniquely named temporary file in the same directory, renamed into
+    /// place, so that no process reads half of one and two processes (two
+    /// Slurm tasks on a shared home, perhaps with the same PID on different
+    /// nodes) never write the same temporary file. A failure costs only the
+    /// next process's compilation, so it is a warning.
     pub fn save(&self) {
         let Some(data) = self.cache.get_data() else {
             return;
         };
-        let tmp = self
-            .path
-            .with_extension(format!("tmp{}", std::process::id()));
-        let written = self
-            .path
-            .parent()
-            .map_or(Ok(()), std::fs::create_dir_all)
-            .and_then(|()| std::fs::write(&tmp, &data))
-            .and_then(|()| std::fs::rename(&tmp, &self.path));
-        if let Err(e) = written {
-            let _ = std::fs::remove_file(&tmp);
+        if let Err(e) = write_atomically(&self.path, &data) {
             eprintln!(
                 "warning: pipeline cache {} not written: {e}",
                 self.path.display()
             );
         }
     }
+}
+
+/// Writes `data` to `path` through a uniquely named temporary file beside it
+/// and a rename (the temporary file is removed where anything fails).
+fn write_atomically(path: &Path, data: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".pipeline-cache-")
+        .tempfile_in(dir)?;
+    tmp.write_all(data)?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 /// The cache directory ([`CACHE_ENV`]).
@@ -88,5 +94,45 @@ fn directory() -> Option<PathBuf> {
             .map(PathBuf::from)
             .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
             .map(|d| d.join("shiftsweep")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Writers of one cache file never share a temporary file: many threads
+    /// of one process (one PID, as two Slurm tasks on different nodes may
+    /// have) each write a different content to the same path, and the file
+    /// ends up exactly one of them, with no temporary file left.
+    #[test]
+    fn concurrent_writers_leave_one_whole_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cache").join("key.bin");
+        let contents: Vec<Vec<u8>> = (0..8u8).map(|i| vec![i; 1 << 16]).collect();
+        std::thread::scope(|s| {
+            for c in &contents {
+                let path = &path;
+                s.spawn(move || {
+                    for _ in 0..20 {
+                        write_atomically(path, c).unwrap();
+                    }
+                });
+            }
+        });
+        let got = std::fs::read(&path).unwrap();
+        assert!(
+            contents.contains(&got),
+            "the file is one writer's whole data"
+        );
+        let left: Vec<_> = std::fs::read_dir(path.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(
+            left,
+            [std::ffi::OsString::from("key.bin")],
+            "no temporary file left"
+        );
     }
 }

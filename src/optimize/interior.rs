@@ -66,7 +66,9 @@ impl Default for Settings {
 /// curvature that varies on the unit scale.
 const HESSIAN_STEP: f64 = 1e-4;
 
-struct Problem<'a> {
+/// The objective and constraints with the steps their derivatives are
+/// differenced with.
+struct Differenced<'a> {
     f: Func<'a>,
     c: &'a [Func<'a>],
     /// Per-variable scale for the difference steps.
@@ -74,7 +76,7 @@ struct Problem<'a> {
     h: f64,
 }
 
-impl Problem<'_> {
+impl Differenced<'_> {
     fn grad(&self, g: Func, x: &[f64]) -> Vec<f64> {
         let mut xp = x.to_vec();
         (0..x.len())
@@ -127,7 +129,7 @@ fn inf_norm(v: &[f64]) -> f64 {
 
 /// Solves from `x0` (any point; it need not be feasible).
 pub fn solve(f: Func, c: &[Func], x0: &[f64], scale: &[f64], settings: Settings) -> Local {
-    let p = Problem {
+    let p = Differenced {
         f,
         c,
         scale: scale.to_vec(),
@@ -265,7 +267,7 @@ pub fn solve(f: Func, c: &[Func], x0: &[f64], scale: &[f64], settings: Settings)
 /// residual vanishes along the Newton step).
 #[allow(clippy::too_many_arguments)]
 fn directional(
-    p: &Problem,
+    p: &Differenced,
     x: &[f64],
     dx: &[f64],
     s: &[f64],

@@ -8,6 +8,7 @@ use crate::robust::column::Column;
 use crate::rsm::fit::{Fit, FitError};
 use crate::rsm::{Analysis, ModelChoice, Prediction, analyse, data::Data};
 use crate::sweep::Coding;
+use crate::sweep::expr::Inequality;
 use crate::sweep::objective::Objective;
 
 /// One response as a function of the factors.
@@ -111,6 +112,20 @@ pub fn starts(factors: usize) -> usize {
 #[error("`{}` has no response surface (its fit failed: see anova.md or `shiftsweep fit`)", self.0.name())]
 pub struct NoSurface(pub Column);
 
+/// A constraint's magnitude on the surfaces: the larger of |b| and its left
+/// side a·x + c·r at the box centre (never 0). The optimiser divides each
+/// response constraint by it, so FEASIBILITY is relative to it, and
+/// report.html judges feasibility with the same number.
+pub fn magnitude(
+    c: &Inequality,
+    bounds: &[Coding],
+    predict: &dyn Fn(&[f64], Column) -> f64,
+) -> f64 {
+    let centre: Vec<f64> = bounds.iter().map(Coding::mid).collect();
+    let lhs = c.excess(&centre, &|k| predict(&centre, k)) + c.bound;
+    c.bound.abs().max(lhs.abs()).max(f64::MIN_POSITIVE)
+}
+
 /// Minimises `objective` on `surfaces` over the box `bounds`; `Err` names the
 /// first response without a surface.
 pub fn optimize(
@@ -129,14 +144,12 @@ pub fn optimize(
     // objective; the merit function and the slacks then fight the scale.
     // Each is divided by its magnitude: the larger of |b| and its left side
     // at the box centre, so FEASIBILITY is relative to it.
-    let centre: Vec<f64> = bounds.iter().map(Coding::mid).collect();
     let g: Vec<Boxed> = objective
         .constraints
         .iter()
         .filter(|c| !c.is_linear())
         .map(|c| {
-            let lhs = c.excess(&centre, &|k| predict(&centre, k)) + c.bound;
-            let scale = c.bound.abs().max(lhs.abs()).max(f64::MIN_POSITIVE);
+            let scale = magnitude(c, bounds, &predict);
             Box::new(move |x: &[f64]| c.excess(x, &|k| predict(x, k)) / scale) as Box<_>
         })
         .collect();

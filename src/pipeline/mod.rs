@@ -29,9 +29,10 @@ use crate::robust::column::Column;
 use crate::robust::draws::RobustError;
 use crate::robust::summary::Simulated;
 use crate::rsm::data::{Data, DataError};
+use crate::sweep::error::RunError;
 use crate::sweep::objective::Objective;
 use crate::sweep::plan::PlanError;
-use crate::sweep::run::{self as sweep_run, RunError};
+use crate::sweep::run as sweep_run;
 use crate::sweep::spec::DesignKind;
 use crate::sweep::{Coding, SweepPlan};
 

@@ -9,22 +9,27 @@
 //!
 //! The contract a test or a user's script reads (DESIGN.md, report.html):
 //! - the URL fragment sets the current point, `#tha=16.5&thb=13`; a factor
-//!   not named stays at the box centre; an unknown name or a value out of
-//!   bounds is a message (`data-error`);
+//!   not named stays at the box centre; an unknown name, a value out of
+//!   bounds or a part that is not valid percent-encoding is a message
+//!   (`data-error`), and the valid parts still apply;
 //! - each prediction at the current point is an element
 //!   `data-prediction="<response>"` with `data-value`, `data-low95`,
 //!   `data-high95` (shortest round-trip text), each objective's value
 //!   `data-objective="<name>"` with `data-value` and `data-feasible`;
 //! - on load the page evaluates its polynomials at the design points and
-//!   compares them with the predictions written here: `#selfcheck`
-//!   (`data-ok`, `data-worst`), a banner when it fails.
+//!   its objectives and their feasibility at the marked points (optima,
+//!   baseline), and compares them with the values written here:
+//!   `#selfcheck` (`data-ok`, `data-worst`), a banner when it fails;
+//! - a Content-Security-Policy (`default-src 'none'`, the inline script and
+//!   style by hash) keeps anything remote or injected from running.
 
 use pulldown_cmark::{Options, Parser};
 use serde_json::{Value, json};
 
 use crate::optimize::FEASIBILITY;
 use crate::optimize::strategy::Strategy;
-use crate::optimize::surrogate::Fitted;
+use crate::optimize::surrogate::{Fitted, magnitude};
+use crate::robust::column::Column;
 use crate::rsm::fit::FitError;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::{Goal, Objective, Want};
@@ -118,8 +123,27 @@ fn want(w: Want) -> (&'static str, Option<f64>) {
     }
 }
 
-/// An objective as the page evaluates it.
-fn objective(o: &Objective) -> Value {
+/// The surfaces' prediction of column `k` at `x`, NaN where it has none
+/// (so a constraint on it fails, as the page's does).
+fn predicted(fits: &[Fitted], x: &[f64], k: Column) -> f64 {
+    fits.iter()
+        .find(|f| f.response == k)
+        .and_then(|f| f.prediction(x))
+        .map_or(f64::NAN, |p| p.value)
+}
+
+/// Whether `x` meets every constraint of `o` on the surfaces: g ≤
+/// FEASIBILITY × the constraint's magnitude (the optimiser's scaling).
+fn feasible(o: &Objective, x: &[f64], scales: &[f64], fits: &[Fitted]) -> bool {
+    o.constraints
+        .iter()
+        .zip(scales)
+        .all(|(c, s)| c.excess(x, &|k| predicted(fits, x, k)) <= FEASIBILITY * s)
+}
+
+/// An objective as the page evaluates it, with each constraint's magnitude
+/// ([`magnitude`]).
+fn objective(o: &Objective, scales: &[f64]) -> Value {
     let terms: Vec<Value> = match &o.goal {
         Goal::Minimize(t) => t
             .iter()
@@ -139,12 +163,14 @@ fn objective(o: &Objective) -> Value {
     let constraints: Vec<Value> = o
         .constraints
         .iter()
-        .map(|c| {
+        .zip(scales)
+        .map(|(c, scale)| {
             json!({
                 "text": c.text,
                 "factors": c.factors,
                 "responses": c.responses.iter().map(|(k, a)| json!([k.name(), a])).collect::<Vec<_>>(),
                 "bound": c.bound,
+                "scale": scale,
             })
         })
         .collect();
@@ -171,26 +197,89 @@ fn data(plan: &SweepPlan, fits: &[Fitted], strategies: &[Strategy], refined: &[S
             })
         })
         .collect();
+    let bounds = plan.bounds();
+    let scales: Vec<Vec<f64>> = plan
+        .objectives
+        .iter()
+        .map(|o| {
+            let predict = |x: &[f64], k: Column| predicted(fits, x, k);
+            o.constraints
+                .iter()
+                .map(|c| magnitude(c, &bounds, &predict))
+                .collect()
+        })
+        .collect();
+    // Each mark's objective values and feasibility on the surfaces, as the
+    // program computes them, for the page's self-check.
+    let at = |x: &[f64]| -> Value {
+        plan.objectives
+            .iter()
+            .zip(&scales)
+            .map(|(o, s)| {
+                let value = o.value(o.cost(&|k| predicted(fits, x, k)));
+                let value = value.is_finite().then_some(value);
+                let ok = feasible(o, x, s, fits);
+                (o.name.clone(), json!({ "value": value, "feasible": ok }))
+            })
+            .collect::<serde_json::Map<_, _>>()
+            .into()
+    };
     let marks: Vec<Value> = strategies
         .iter()
-        .map(|s| json!({ "name": s.name, "kind": s.status().name(), "x": s.x }))
-        .chain(
-            refined
-                .iter()
-                .map(|s| json!({ "name": s.name, "kind": "refined", "x": s.x })),
-        )
+        .map(|s| (s, s.status().name()))
+        .chain(refined.iter().map(|s| (s, "refined")))
+        .map(|(s, kind)| json!({ "name": s.name, "kind": kind, "x": s.x, "objectives": at(&s.x) }))
         .collect();
     json!({
         "sweep": plan.name,
         "factors": factors,
         "responses": fits.iter().map(|f| response(plan, f, &points)).collect::<Vec<_>>(),
-        "objectives": plan.objectives.iter().map(objective).collect::<Vec<_>>(),
+        "objectives": plan.objectives.iter().zip(&scales).map(|(o, s)| objective(o, s)).collect::<Vec<_>>(),
         "marks": marks,
         "points": points.iter().map(|&i| &plan.points[i]).collect::<Vec<_>>(),
         "points_note": (stride > 1).then(|| format!("every {stride}th of {}", plan.points.len())),
         "feasibility": FEASIBILITY,
         "selfcheck_tolerance": SELFCHECK_TOLERANCE,
     })
+}
+
+/// CSP's hash source of an inline script's or style's text: 'sha256-…'.
+fn hash_source(text: &str) -> String {
+    use base64::Engine;
+    use sha2::Digest;
+    let digest = sha2::Sha256::digest(text.as_bytes());
+    format!(
+        "'sha256-{}'",
+        base64::engine::general_purpose::STANDARD.encode(digest)
+    )
+}
+
+/// The page's Content-Security-Policy: nothing by default; the one inline
+/// script and style block by their hashes (and the Markdown's `style`
+/// attributes, a table column's alignment, by theirs); pictures from the
+/// page's own folder (`'self'` where it is served, `file:` where it is
+/// opened from disk). Nothing remote can load, and an injected script or
+/// handler does not run.
+fn policy(script: &str, style: &str, report: &str) -> String {
+    let mut attributes: Vec<&str> = report
+        .split("style=\"")
+        .skip(1)
+        .filter_map(|rest| rest.split('"').next())
+        .collect();
+    attributes.sort_unstable();
+    attributes.dedup();
+    let mut styles = hash_source(style);
+    if !attributes.is_empty() {
+        styles.push_str(" 'unsafe-hashes'");
+        for a in attributes {
+            styles.push(' ');
+            styles.push_str(&hash_source(a));
+        }
+    }
+    format!(
+        "default-src 'none'; script-src {}; style-src {styles}; img-src 'self' file:",
+        hash_source(script)
+    )
 }
 
 fn escape(s: &str) -> String {
@@ -219,15 +308,19 @@ pub fn page(
         .to_string()
         .replace("</", "<\\/");
     let title = escape(&plan.name);
+    // The inline blocks exactly as the page holds them, for their hashes.
+    let script = format!("\n{SCRIPT}");
+    let style = format!("\n{STYLE}");
+    let csp = policy(&script, &style, &report);
     format!(
         r#"<!DOCTYPE html>
 <html lang="en">
 <head>
 <meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
+<meta http-equiv="Content-Security-Policy" content="{csp}">
 <title>{title}: shiftsweep report</title>
-<style>
-{STYLE}</style>
+<style>{style}</style>
 </head>
 <body>
 <h1>{title}: the response surfaces, interactively</h1>
@@ -243,8 +336,7 @@ pub fn page(
 <section id="report">
 {report}</section>
 <script type="application/json" id="data">{data}</script>
-<script>
-{SCRIPT}</script>
+<script>{script}</script>
 </body>
 </html>
 "#

@@ -16,6 +16,7 @@ pub mod plot;
 pub mod refine;
 pub mod robust;
 pub mod sensitivity;
+pub mod table;
 
 use serde_json::{Map, Value, json};
 

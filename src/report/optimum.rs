@@ -5,7 +5,8 @@
 
 use serde_json::{Map, Value, json};
 
-use super::{fmt_float, opt, sig};
+use super::table::{header, row, six};
+use super::{fmt_float, opt};
 use crate::optimize::Solution;
 use crate::optimize::pareto::Point;
 use crate::optimize::strategy::{On, Search, Strategy};
@@ -14,14 +15,6 @@ use crate::robust::column::Column;
 use crate::sweep::SweepPlan;
 use crate::sweep::objective::{Goal, Objective};
 use crate::sweep::run::Summary;
-
-/// Significant digits in the Markdown and text reports.
-const DIGITS: usize = 6;
-
-/// `DIGITS` significant digits.
-pub(super) fn six(x: f64) -> String {
-    sig(x, DIGITS)
-}
 
 fn csv_opt(x: Option<f64>) -> String {
     x.map(fmt_float).unwrap_or_default()
@@ -119,7 +112,7 @@ pub fn text(plan: &SweepPlan, o: &Objective, s: &Strategy, responses: &[Column])
         .factor_names()
         .iter()
         .zip(&s.x)
-        .map(|(n, v)| format!("{n} = {}", sig(*v, DIGITS)))
+        .map(|(n, v)| format!("{n} = {}", six(*v)))
         .collect();
     out.push_str(&format!("Optimum: {}\n", x.join(", ")));
     out.push_str(&format!(
@@ -259,16 +252,6 @@ pub fn csv(plan: &SweepPlan, strategies: &[Strategy], refined: &[Strategy]) -> S
     out
 }
 
-/// A Markdown table row.
-pub fn row(cells: &[String]) -> String {
-    format!("| {} |\n", cells.join(" | "))
-}
-
-/// A Markdown table's header row and the separator under it.
-pub fn header(cells: &[String]) -> String {
-    row(cells) + &row(&vec!["---".to_string(); cells.len()])
-}
-
 /// One comparison table (the seed's Tables 12–13) from `get`.
 fn comparison(
     plan: &SweepPlan,
@@ -296,7 +279,7 @@ fn comparison(
                         (Some(b), Some(v)) if b != 0.0 => {
                             format!("{:+.2} %", 100.0 * (v - b) / b.abs())
                         }
-                        (Some(b), Some(v)) => format!("{:+}", sig(v - b, DIGITS)),
+                        (Some(b), Some(v)) => format!("{:+}", six(v - b)),
                         _ => "—".into(),
                     }),
             );
@@ -359,7 +342,7 @@ pub fn markdown(
     out.push_str(&header(&head));
     for s in strategies {
         let mut cells = vec![s.name.clone(), s.status().to_string()];
-        cells.extend(s.x.iter().map(|v| sig(*v, DIGITS)));
+        cells.extend(s.x.iter().map(|v| six(*v)));
         cells.extend([
             opt(s.predicted_value, six),
             opt(s.simulated_value, six),

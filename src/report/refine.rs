@@ -5,7 +5,7 @@
 //! prediction interval, and the optima that sit on the factor box's edge.
 
 use super::opt;
-use super::optimum::{header, row, six};
+use super::table::{header, row, six};
 use crate::optimize::strategy::{Strategy, StrategyKind};
 use crate::optimize::surrogate::Fitted;
 use crate::report::short;

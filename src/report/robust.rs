@@ -4,8 +4,8 @@
 
 use std::fmt::Write;
 
-use super::optimum::{header, row};
 use super::sig;
+use super::table::{header, row};
 use crate::results::csv::fmt_float;
 use crate::robust::compare::{Checked, RESAMPLES, Study};
 use crate::sweep::SweepPlan;

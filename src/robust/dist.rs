@@ -33,8 +33,10 @@ pub struct UncertainSpec {
     pub times: Option<String>,
 }
 
-/// A validated distribution.
-#[derive(Clone, Debug, PartialEq)]
+/// A validated distribution; in a meta file tagged by its `kind`, a
+/// truncation bound that is infinite written as null.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Distribution {
     Uniform {
         low: f64,
@@ -44,7 +46,9 @@ pub enum Distribution {
     Normal {
         mean: f64,
         sd: f64,
+        #[serde(with = "lower")]
         low: f64,
+        #[serde(with = "upper")]
         high: f64,
     },
     /// ln x ~ N(ln median, sigma²).
@@ -58,6 +62,29 @@ pub enum Distribution {
         high: f64,
     },
 }
+
+/// An optional bound as JSON: a number, or null for −∞ (`lower`) or +∞
+/// (`upper`), which JSON cannot write.
+macro_rules! bound {
+    ($name:ident, $infinity:expr) => {
+        mod $name {
+            use serde::{Deserialize, Deserializer, Serializer};
+
+            pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+                match x.is_finite() {
+                    true => s.serialize_some(x),
+                    false => s.serialize_none(),
+                }
+            }
+
+            pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+                Ok(Option::<f64>::deserialize(d)?.unwrap_or($infinity))
+            }
+        }
+    };
+}
+bound!(lower, f64::NEG_INFINITY);
+bound!(upper, f64::INFINITY);
 
 /// Why an `[[uncertain]]` entry is refused.
 #[derive(Debug, thiserror::Error, PartialEq)]

@@ -14,6 +14,7 @@ use super::shard::Shard;
 use crate::metrics::Precision;
 use crate::model::{Params, SCALAR_KEYS};
 use crate::results::{AtomicFile, sidecar};
+use crate::robust::dist::Distribution;
 
 /// The sweep file a results file ran: its name and the hash of its text.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,7 +52,8 @@ pub struct PointsMeta {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UncertainMeta {
     pub key: String,
-    pub dist: String,
+    /// Its distribution, tagged by `kind` (`{"kind": "normal", "mean": …}`).
+    pub dist: Distribution,
     /// The key it multiplies, where it is a factor on another.
     pub times: Option<String>,
 }
@@ -98,8 +100,10 @@ pub struct Meta {
     /// The parts a merge joined.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub merged_from: Option<Vec<String>>,
-    /// A robust sweep's per-point file.
-    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    /// A robust sweep's per-point file: how its statistics were made, an
+    /// object of its own (`"per_point": {…}`), so that one lacking a key is
+    /// refused by that key's name, not read as a plain sweep's meta.
+    #[serde(rename = "per_point", default, skip_serializing_if = "Option::is_none")]
     pub points: Option<PointsMeta>,
 }
 
@@ -246,6 +250,50 @@ mod tests {
         assert!(!text.contains("merged_from") && !text.contains("samples_file"));
         let back: Meta = serde_json::from_str(&text).unwrap();
         assert_eq!(back, m);
+    }
+
+    /// A per-point meta reads back as written, its distributions by kind;
+    /// one whose per-point part lacks a key, or names a distribution that
+    /// does not exist, is refused by that name.
+    #[test]
+    fn a_per_point_meta_reads_back_and_fails_by_name() {
+        let mut m = sample();
+        m.points = Some(PointsMeta {
+            samples_file: "r.samples.csv".into(),
+            points: 4,
+            samples_per_point: 8,
+            seed: 7,
+            draws: "d".into(),
+            quantiles: "q".into(),
+            statistics_over: "s".into(),
+            uncertain: vec![UncertainMeta {
+                key: "clutch.mu_dynamic".into(),
+                dist: Distribution::Normal {
+                    mean: 0.08,
+                    sd: 0.004,
+                    low: f64::NEG_INFINITY,
+                    high: 0.1,
+                },
+                times: None,
+            }],
+            jitter: vec![],
+            statistics: vec!["mean".into()],
+        });
+        let text = String::from_utf8(m.to_bytes()).unwrap();
+        assert!(text.contains("\"kind\": \"normal\""), "{text}");
+        let back: Meta = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, m);
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("r.csv");
+        let meta = sidecar(&out, ".meta.json");
+        let mut v = serde_json::to_value(&m).unwrap();
+        v["per_point"].as_object_mut().unwrap().remove("seed");
+        std::fs::write(&meta, v.to_string()).unwrap();
+        let e = Meta::read(&out).unwrap_err().to_string();
+        assert!(e.contains("r.csv.meta.json") && e.contains("`seed`"), "{e}");
+        std::fs::write(&meta, text.replace("\"normal\"", "\"gaussian\"")).unwrap();
+        let e = Meta::read(&out).unwrap_err().to_string();
+        assert!(e.contains("`gaussian`") && e.contains("`normal`"), "{e}");
     }
 
     #[test]

@@ -4,6 +4,7 @@
 //! file beside every results file.
 
 pub mod design;
+pub mod error;
 pub mod expr;
 pub mod fit_choice;
 pub mod merge;

@@ -18,12 +18,12 @@ use crate::robust::stats::Statistic;
 #[error("[[objective]] `{name}`: {problem}")]
 pub struct ResolveError {
     pub name: String,
-    pub problem: Problem,
+    pub problem: ObjectiveSpecError,
 }
 
 /// What is wrong in an `[[objective]]` table.
 #[derive(Debug, Error, Clone, PartialEq)]
-pub enum Problem {
+pub enum ObjectiveSpecError {
     #[error("minimize[{index}]: {term}")]
     Minimize { index: usize, term: TermError },
     #[error("desirability[{index}]: {term}")]
@@ -160,7 +160,8 @@ impl Objective {
                     .iter()
                     .enumerate()
                     .map(|(index, t)| {
-                        scaled(t, &response).map_err(|term| fail(Problem::Minimize { index, term }))
+                        scaled(t, &response)
+                            .map_err(|term| fail(ObjectiveSpecError::Minimize { index, term }))
                     })
                     .collect::<Result<_, _>>()?,
             ),
@@ -170,12 +171,12 @@ impl Objective {
                     .enumerate()
                     .map(|(index, t)| {
                         desire(t, &response)
-                            .map_err(|term| fail(Problem::Desirability { index, term }))
+                            .map_err(|term| fail(ObjectiveSpecError::Desirability { index, term }))
                     })
                     .collect::<Result<_, _>>()?,
             ),
-            (Some(_), Some(_)) => return Err(fail(Problem::Both)),
-            _ => return Err(fail(Problem::Neither)),
+            (Some(_), Some(_)) => return Err(fail(ObjectiveSpecError::Both)),
+            _ => return Err(fail(ObjectiveSpecError::Neither)),
         };
         let constraints = spec
             .constraints
@@ -183,7 +184,7 @@ impl Objective {
             .enumerate()
             .map(|(index, c)| {
                 expr::parse(c, factors, &response).map_err(|error| {
-                    fail(Problem::Constraint {
+                    fail(ObjectiveSpecError::Constraint {
                         index,
                         text: c.clone(),
                         error,

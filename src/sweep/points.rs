@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use super::SweepPlan;
+use super::error::{RunError, io};
 use super::meta::{JitterMeta, Meta, PointsMeta, UncertainMeta};
-use super::run::RunError;
 use crate::results::{AtomicFile, Table, sidecar};
 use crate::robust::summary;
 
@@ -59,7 +59,7 @@ pub fn write(
             .iter()
             .map(|u| UncertainMeta {
                 key: u.key.clone(),
-                dist: format!("{:?}", u.dist),
+                dist: u.dist.clone(),
                 times: u.times.map(|j| robust.uncertain[j].key.clone()),
             })
             .collect(),
@@ -73,10 +73,6 @@ pub fn write(
             .collect(),
         statistics: robust.statistics.iter().map(|(n, _)| n.clone()).collect(),
     });
-    let io = |path: &Path| {
-        let path = path.display().to_string();
-        move |source| RunError::Io { path, source }
-    };
     AtomicFile::write(out, text.as_bytes()).map_err(io(out))?;
     let meta_path = sidecar(out, ".meta.json");
     AtomicFile::write(&meta_path, &meta.to_bytes()).map_err(io(&meta_path))

@@ -10,14 +10,14 @@ use std::path::Path;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
+use super::error::{RunError, io};
 use super::meta::Meta;
 use super::shard::{Shard, shard_runs};
 use super::{SweepPlan, points};
-use crate::backend::{Backend, DeviceError};
+use crate::backend::Backend;
 use crate::metrics::Record;
-use crate::results::{AtomicFile, TableError, csv as results, sidecar};
+use crate::results::{AtomicFile, csv as results, sidecar};
 
 /// How a sweep runs.
 #[derive(Clone, Debug, Default)]
@@ -28,32 +28,6 @@ pub struct Options {
     pub progress: bool,
     /// Runs per chunk; the backend's choice if None.
     pub chunk: Option<usize>,
-}
-
-#[derive(Debug, Error)]
-pub enum RunError {
-    /// The partial file is not of this sweep, or is damaged: bad input.
-    #[error("{path}: cannot resume: {message}")]
-    Resume { path: String, message: String },
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
-    /// A robust sweep's samples file that cannot be read back.
-    #[error(transparent)]
-    Samples(#[from] TableError),
-    /// The device failed; the rows written so far stay for a resume.
-    #[error(transparent)]
-    Device(#[from] DeviceError),
-}
-
-fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io {
-        path: path.display().to_string(),
-        source,
-    }
 }
 
 /// What a finished sweep reports.

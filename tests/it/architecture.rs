@@ -240,3 +240,183 @@ fn the_scanner_sees_grouped_and_plain_imports() {
     let g = graph_of(&[("a", ("b", "a.rs")), ("b", ("a", "b.rs"))]);
     assert_eq!(cycle(&g), Some(vec!["a".into(), "b".into(), "a".into()]));
 }
+
+/// A file's module path under src/: `sweep/run.rs` → [sweep, run],
+/// `sweep/mod.rs` → [sweep], `lib.rs` → [].
+fn module_path(rel: &Path) -> Vec<String> {
+    let mut segs: Vec<String> = rel
+        .with_extension("")
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .collect();
+    if segs.last().is_some_and(|s| s == "mod" || s == "lib") {
+        segs.pop();
+    }
+    segs
+}
+
+/// The paths a file names through `crate::`, `super::` and `self::` (each
+/// member of a `{…}` group its own path), resolved against the file's own
+/// module path `me`; comments and the file's `#[cfg(test)]` tail skipped.
+fn paths(text: &str, me: &[String]) -> Vec<Vec<String>> {
+    let code: String = text
+        .split("#[cfg(test)]")
+        .next()
+        .unwrap_or("")
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let ident = |s: &str| -> String {
+        s.chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect()
+    };
+    let mut out = Vec::new();
+    for (root, base) in [
+        ("crate::", Vec::new()),
+        ("super::", me[..me.len().saturating_sub(1)].to_vec()),
+        ("self::", me.to_vec()),
+    ] {
+        for (i, _) in code.match_indices(root) {
+            if code[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == ':') {
+                continue;
+            }
+            let mut segs = base.clone();
+            let mut rest = &code[i + root.len()..];
+            loop {
+                let name = ident(rest);
+                if name.is_empty() {
+                    break;
+                }
+                rest = &rest[name.len()..];
+                segs.push(name);
+                match rest.strip_prefix("::") {
+                    Some(r) => rest = r,
+                    None => break,
+                }
+            }
+            if let Some(group) = rest.strip_prefix('{') {
+                let end = group.find('}').unwrap_or(group.len());
+                for item in group[..end].split(',') {
+                    let name = ident(item.trim());
+                    if !name.is_empty() {
+                        let mut p = segs.clone();
+                        p.push(name);
+                        out.push(p);
+                    }
+                }
+            } else {
+                out.push(segs);
+            }
+        }
+    }
+    out
+}
+
+/// file → the files it imports: each path of [`paths`] resolved to the
+/// file of its longest prefix that is a module.
+fn file_graph() -> BTreeMap<String, BTreeSet<String>> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    let rel: Vec<PathBuf> = files
+        .iter()
+        .map(|f| f.strip_prefix(&src).expect("under src/").to_path_buf())
+        .collect();
+    let by_module: BTreeMap<Vec<String>, String> = rel
+        .iter()
+        .map(|r| (module_path(r), r.display().to_string()))
+        .collect();
+    let mut g = BTreeMap::new();
+    for (f, r) in files.iter().zip(&rel) {
+        let name = r.display().to_string();
+        let text = std::fs::read_to_string(f).expect("a source file");
+        let me = module_path(r);
+        let mut to = BTreeSet::new();
+        for p in paths(&text, &me) {
+            let file = (0..=p.len())
+                .rev()
+                .find_map(|n| by_module.get(&p[..n]))
+                .expect("the crate root is a module");
+            if *file != name {
+                to.insert(file.clone());
+            }
+        }
+        g.insert(name, to);
+    }
+    g
+}
+
+/// Pairs of files that import each other, each "a ↔ b".
+fn mutual(g: &BTreeMap<String, BTreeSet<String>>) -> Vec<String> {
+    g.iter()
+        .flat_map(|(a, to)| {
+            to.iter()
+                .filter(move |b| a < *b && g.get(*b).is_some_and(|t| t.contains(a)))
+                .map(move |b| format!("{a} ↔ {b}"))
+        })
+        .collect()
+}
+
+/// Inside a module too the house has no circle: no two files of src/
+/// import each other (through `crate::`, `super::` or `self::` paths; a
+/// shared helper goes into a file both import, as report/table.rs and
+/// sweep/error.rs do).
+#[test]
+fn no_two_files_import_each_other() {
+    let g = file_graph();
+    assert!(g.len() > 50, "found only {} files", g.len());
+    assert!(
+        g["report/refine.rs"].contains("report/table.rs"),
+        "the resolver sees super:: imports: {:?}",
+        g["report/refine.rs"]
+    );
+    let pairs = mutual(&g);
+    assert!(pairs.is_empty(), "files that import each other: {pairs:#?}");
+}
+
+/// The file-level scanner resolves `super::`, `self::` and grouped
+/// `crate::` paths, and the pair check flags two files that import each other.
+#[test]
+fn the_file_scanner_resolves_relative_paths() {
+    let me: Vec<String> = ["sweep", "run"].map(String::from).into();
+    let got = paths(
+        "use super::{points, SweepPlan};\nuse crate::results::csv::f; // crate::x\nself::g();",
+        &me,
+    );
+    let want: Vec<Vec<String>> = vec![
+        vec!["results".into(), "csv".into(), "f".into()],
+        vec!["sweep".into(), "points".into()],
+        vec!["sweep".into(), "SweepPlan".into()],
+        vec!["sweep".into(), "run".into(), "g".into()],
+    ];
+    assert_eq!(got, want);
+    let g: BTreeMap<String, BTreeSet<String>> = [
+        ("a.rs".to_string(), ["b.rs".to_string()].into()),
+        ("b.rs".to_string(), ["a.rs".to_string()].into()),
+    ]
+    .into();
+    assert_eq!(mutual(&g), ["a.rs ↔ b.rs"]);
+}
+
+/// One name, one thing: `Problem` names exactly one type in src/ (the
+/// optimiser's), not also an error enum and a private helper.
+#[test]
+fn problem_names_one_type() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    let defining: Vec<String> = files
+        .iter()
+        .filter(|f| {
+            let text = std::fs::read_to_string(f).expect("a source file");
+            text.lines().any(|l| {
+                let l = l.trim_start().trim_start_matches("pub ");
+                l.starts_with("struct Problem") || l.starts_with("enum Problem")
+            })
+        })
+        .map(|f| f.strip_prefix(&src).unwrap().display().to_string())
+        .collect();
+    assert_eq!(defining, ["optimize/mod.rs"]);
+}

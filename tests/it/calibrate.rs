@@ -531,6 +531,12 @@ fn bad_input_exits_2_naming_the_file_and_entry_with_nothing_written() {
             format!("name = \"x\"\nbogus = 1\n{good_param}{data}"),
             "unknown field `bogus`",
         ),
+        (
+            format!(
+                "name = \"x\"\n{FACTORS}[[parameter]]\nkey = \"clutch.mu_dynamic\"\nlow = 0.05\nhigh = 0.12\nscale = \"logarithmic\"\n{data}"
+            ),
+            "unknown variant `logarithmic`, expected `linear` or `log`",
+        ),
     ];
     for (text, want) in cases {
         let cal = d.join("bad.toml");

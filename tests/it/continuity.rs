@@ -8,10 +8,11 @@
 //! The criteria, and why:
 //! - **No jump.** A response that is continuous has neighbour steps that
 //!   shrink as the scan is refined; a jump keeps its size at every
-//!   resolution. So each response's largest neighbour step is refined twice
-//!   (32 steps inside it, then 32 inside the largest of those: 1/1,024 of the
-//!   scan's spacing), and the largest step found must be under a quarter of
-//!   the coarse one. A continuous response passes unless its slope varies by
+//!   resolution. So every neighbour step of a response over 4× its median
+//!   step is refined twice (32 steps inside it, then 32 inside the largest
+//!   of those: 1/1,024 of the scan's spacing), and the largest step found
+//!   must be under a quarter of the coarse one; a response present at some
+//!   points and missing at others fails too. A continuous response passes unless its slope varies by
 //!   more than 256× inside one coarse step; a jump J fails whenever J is over
 //!   a quarter of its coarse step (on main, `up.friction_torque.overshoot`
 //!   drops by 0.42 N·m at each of the 33 lock crossings of the μ_d scan).
@@ -142,9 +143,23 @@ fn floor(r: Response, v: &[f64]) -> f64 {
     1e-9 * largest.max(scale)
 }
 
-/// The responses `keep` selects of a scan of `key` over [lo, hi]: each
-/// one's largest neighbour step, refined `levels` times, shrinks below a
-/// quarter of its size. Returns the scan's outcomes.
+/// Steps larger than this multiple of a response's median step (and above
+/// its rounding floor) are refined: every one, not only the largest, so a
+/// jump beside a larger smooth step is not missed.
+const OUTLIER: f64 = 4.0;
+
+/// The median of `v` (which is not empty).
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+/// The responses `keep` selects of a scan of `key` over [lo, hi]: every
+/// neighbour step over [`OUTLIER`] × the median step, refined `levels`
+/// times, shrinks below a quarter of its size; and no response goes missing
+/// (present at some points of the scan or its refinements and not at
+/// others). Returns the scan's outcomes.
 fn no_jump(
     run: Runner,
     scan: Scan,
@@ -156,34 +171,73 @@ fn no_jump(
     let outcomes = run(&xs.iter().map(|&x| at(&scan, x)).collect::<Vec<_>>());
     assert!(outcomes.iter().all(|o| o.status == Status::Ok), "{what}");
     let cat = catalogue();
-    // Per response: the interval to refine and its coarse step.
+    let mut missing: Vec<String> = Vec::new();
+    // Per suspicious step: (response, its interval, its coarse step).
     let mut open: Vec<(usize, f64, f64, f64)> = Vec::new();
     for (r, response) in cat.iter().enumerate() {
+        let present = outcomes.iter().filter(|o| o.responses[r].is_some()).count();
+        if present == 0 {
+            continue; // never defined here (an event that does not occur)
+        }
         let Some(v) = column(&outcomes, r) else {
+            missing.push(format!(
+                "{} is missing at {} of {} points",
+                response.name(),
+                outcomes.len() - present,
+                outcomes.len()
+            ));
             continue;
         };
-        let (i, step) = largest_step(&v);
+        if !keep(&response.name()) {
+            continue;
+        }
+        let steps: Vec<f64> = v.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
         // Steps at rounding level say nothing either way.
-        if keep(&response.name()) && step > floor(*response, &v) {
-            open.push((r, xs[i], xs[i + 1], step));
+        let least = floor(*response, &v).max(OUTLIER * median(&steps));
+        for (i, &step) in steps.iter().enumerate() {
+            if step > least {
+                open.push((r, xs[i], xs[i + 1], step));
+            }
         }
     }
+    assert!(missing.is_empty(), "{what}: {}", missing.join("\n"));
     let mut found: Vec<f64> = vec![0.0; open.len()];
     let mut spans: Vec<(f64, f64)> = open.iter().map(|&(_, a, b, _)| (a, b)).collect();
     for _ in 0..levels {
-        let fine: Vec<Vec<f64>> = spans
+        if spans.is_empty() {
+            break; // no step stands out: nothing to refine
+        }
+        // Each distinct interval is run once for every response refined in it.
+        let mut distinct: Vec<(f64, f64)> = spans.clone();
+        distinct.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
+        distinct.dedup();
+        let fine: Vec<Vec<f64>> = distinct
             .iter()
             .map(|&(a, b)| points(a, b, REFINE + 1))
             .collect();
         let models: Vec<Model> = fine.iter().flatten().map(|&x| at(&scan, x)).collect();
         let got = run(&models);
-        for (j, chunk) in got.chunks(REFINE + 1).enumerate() {
-            let v = column(chunk, open[j].0).expect("every refined run is ok");
+        let chunks: Vec<&[Outcome]> = got.chunks(REFINE + 1).collect();
+        for (j, span) in spans.iter_mut().enumerate() {
+            let k =
+                distinct.binary_search_by(|x| x.0.total_cmp(&span.0).then(x.1.total_cmp(&span.1)));
+            let k = k.expect("every span is among the distinct ones");
+            let Some(v) = column(chunks[k], open[j].0) else {
+                missing.push(format!(
+                    "{} goes missing inside [{}, {}]",
+                    cat[open[j].0].name(),
+                    span.0,
+                    span.1
+                ));
+                continue;
+            };
             let (i, step) = largest_step(&v);
             found[j] = step;
-            spans[j] = (fine[j][i], fine[j][i + 1]);
+            *span = (fine[k][i], fine[k][i + 1]);
         }
     }
+    assert!(missing.is_empty(), "{what}: {}", missing.join("\n"));
+    eprintln!("{what}: {} steps refined", open.len());
     let jumps: Vec<String> = open
         .iter()
         .zip(&found)

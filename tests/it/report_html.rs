@@ -276,6 +276,8 @@ fn a_bad_fragment_is_said_on_the_page() {
         ("thx=1", "unknown-factor"),
         ("tha=99", "out-of-bounds"),
         ("tha=abc", "not-a-number"),
+        ("tha=%", "bad-encoding"),
+        ("%E0%A4%A=1", "bad-encoding"),
     ] {
         let full = dom(&browser, &page, &format!("thb=13&{fragment}"));
         let d = visible(&full);
@@ -286,6 +288,12 @@ fn a_bad_fragment_is_said_on_the_page() {
         assert_eq!(boxes["thb"]["value"], "13", "{fragment}: thb still set");
         let thb = elements(d, "data-prediction");
         assert!(thb.values().all(|e| e.contains_key("data-value")));
+        assert!(
+            !d.contains("data-script-error"),
+            "{fragment}: a script error"
+        );
+        let self_check = elements(d, "id").remove("selfcheck").unwrap();
+        assert_eq!(self_check["data-ok"], "true", "{fragment}: the page ran on");
     }
 }
 
@@ -314,6 +322,17 @@ fn the_page_needs_nothing_but_its_folder() {
     assert!(!page.contains("<link"), "no external style sheet");
 }
 
+/// `page` with `script` (a `<script>…</script></body>`) in place of its
+/// `</body>`, and without its Content-Security-Policy, which would refuse
+/// the added script: how a test drives the page as a user would.
+fn with_script(page: &str, script: &str) -> String {
+    let start = page
+        .find("<meta http-equiv=\"Content-Security-Policy\"")
+        .expect("the page has a policy");
+    let end = start + page[start..].find('>').unwrap() + 1;
+    format!("{}{}", &page[..start], &page[end..]).replace("</body>", script)
+}
+
 /// A drag in the first cell (tha) from a quarter to three quarters of its
 /// width, as pointer events: tha moves to where the pointer is on the cell's
 /// axis, 15 + 3·(0.75·190 − 6)/178 = 17.3006 (the cell is 190 wide with 6 of
@@ -335,7 +354,7 @@ document.body.setAttribute("data-hash", location.hash);
 </script>
 </body>"#;
     let dragged = dir.path().join("dragged.html");
-    std::fs::write(&dragged, page.replace("</body>", drag)).unwrap();
+    std::fs::write(&dragged, with_script(&page, drag)).unwrap();
     let full = dom(&browser, &dragged, "");
     let d = visible(&full);
     let hash = elements(d, "data-hash").into_keys().next().unwrap();
@@ -349,4 +368,186 @@ document.body.setAttribute("data-hash", location.hash);
         let p = f.prediction(&[tha, 12.5, 10.5]).unwrap();
         close(&shown[&f.response.name()]["data-value"], p.value, "dragged");
     }
+}
+
+/// A drag of many moves writes the link once, when it ends: browsers
+/// rate-limit `history.replaceState` (Safari throws after ~100 calls in
+/// 10 s), so a call per pointer move breaks a long drag.
+#[test]
+fn a_drag_writes_the_link_once_when_it_ends() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
+    let drag = r#"<script>
+let calls = 0;
+const replace = history.replaceState.bind(history);
+history.replaceState = (...a) => { calls++; return replace(...a); };
+const svg = document.querySelector("svg.cell");
+const b = svg.getBoundingClientRect();
+const ev = (t, x) => svg.dispatchEvent(new PointerEvent(t, { clientX: x, clientY: b.top + 10, pointerId: 1, bubbles: true }));
+ev("pointerdown", b.left + 0.25 * b.width);
+for (let i = 0; i <= 150; i++) ev("pointermove", b.left + (0.25 + 0.5 * i / 150) * b.width);
+document.body.setAttribute("data-during", String(calls));
+ev("pointerup", b.left + 0.75 * b.width);
+document.body.setAttribute("data-calls", String(calls));
+document.body.setAttribute("data-hash", location.hash);
+</script>
+</body>"#;
+    let dragged = dir.path().join("dragged.html");
+    std::fs::write(&dragged, with_script(&page, drag)).unwrap();
+    let full = dom(&browser, &dragged, "");
+    let d = visible(&full);
+    let body = elements(d, "data-calls").into_values().next().unwrap();
+    assert_eq!(body["data-during"], "0", "no link written during the drag");
+    assert_eq!(body["data-calls"], "1", "one link written when it ends");
+    assert_eq!(body["data-hash"], "#tha=17.301&thb=12.5&thc=10.5");
+}
+
+/// Clearing a factor's box, or leaving a partial number in it (which the
+/// browser reads as ""), leaves the point where it was, also where 0 is in
+/// the factor's range (the page's tha range is widened to [0, 18] here, so
+/// `Number("")`, 0, would be a valid value).
+#[test]
+fn an_empty_box_leaves_the_point_where_it_is() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
+    let widened = page.replacen("\"low\":15.0,\"high\":18.0", "\"low\":0.0,\"high\":18.0", 1);
+    assert_ne!(widened, page, "tha's range is in the page's data");
+    let clear = r#"<script>
+const box = document.querySelector('input[data-factor="tha"]');
+box.value = "";
+box.dispatchEvent(new Event("change"));
+</script>
+</body>"#;
+    let cleared = dir.path().join("cleared.html");
+    std::fs::write(&cleared, with_script(&widened, clear)).unwrap();
+    let full = dom(&browser, &cleared, "tha=16");
+    let d = visible(&full);
+    assert_eq!(elements(d, "data-factor")["tha"]["value"], "16");
+    assert!(!d.contains("data-error"), "no message for an empty box");
+    let plan = SweepPlan::load(&shipped("paper-upshift-bbd.toml")).unwrap();
+    let fits = pipeline::fit_all(&plan, &upshift().join("results.csv")).unwrap();
+    let shown = elements(d, "data-prediction");
+    for f in &fits {
+        let p = f.prediction(&[16.0, 12.5, 10.5]).unwrap();
+        close(&shown[&f.response.name()]["data-value"], p.value, "cleared");
+    }
+}
+
+/// The explorer hatches the region where the selected objective's
+/// constraints break on the colour map's canvas, not as a `<rect>` per
+/// cell (up to 6,561 of them, rebuilt on every move). A lift constraint of
+/// 11 kN, which the upshift breaks over part of the box, makes a region.
+#[test]
+fn the_explorer_hatches_on_its_canvas() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(shipped("paper-upshift-bbd.toml")).unwrap();
+    let tight = text.replace(
+        "up.thrust.overshoot <= 14000",
+        "up.thrust.overshoot <= 11000",
+    );
+    assert_ne!(tight, text);
+    let spec = dir.path().join("tight.toml");
+    std::fs::write(&spec, tight).unwrap();
+    run(&spec, &dir.path().join("out"));
+    let full = dom(&browser, &dir.path().join("out/report.html"), "thc=9");
+    let d = visible(&full);
+    assert!(!d.contains("url(#hatch)"), "no hatch shapes in the SVG");
+    let canvas = elements(d, "data-hatched").into_values().next().unwrap();
+    let hatched: usize = canvas["data-hatched"].parse().unwrap();
+    assert!(
+        hatched > 0 && hatched < 81 * 81,
+        "part of the map is hatched: {hatched}"
+    );
+}
+
+/// The self-check covers the objectives and their feasibility at the marked
+/// points, not only the polynomials: the program writes each mark's values,
+/// and a page whose objective arithmetic or constraint tolerance differs
+/// from the program's (here: the data altered under it) fails its check.
+#[test]
+fn the_self_check_covers_the_marks_objectives_and_feasibility() {
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
+    let full = dom(&browser, &upshift().join("report.html"), "");
+    let count: usize = elements(visible(&full), "id")["selfcheck"]["data-count"]
+        .parse()
+        .unwrap();
+    let data = &page[page.find("\"marks\":").unwrap()..];
+    let marks = data.matches("\"feasible\":").count();
+    assert!(
+        marks >= 4 * 4,
+        "each mark has every objective's values: {marks}"
+    );
+    // Every objective of every mark counts twice (value, feasibility).
+    assert!(count > 2 * marks, "{count} checks, {marks} mark objectives");
+    for (what, from, to) in [
+        (
+            "a value",
+            "\"objectives\":{\"Ha\":{\"value\":",
+            "\"objectives\":{\"Ha\":{\"value\":1e3,\"was\":",
+        ),
+        ("a feasibility", "\"feasible\":true", "\"feasible\":false"),
+    ] {
+        assert!(page.contains(from), "{what}: {from}");
+        let altered = dir.path().join("altered.html");
+        std::fs::write(&altered, page.replacen(from, to, 1)).unwrap();
+        let full = dom(&browser, &altered, "");
+        let self_check = elements(visible(&full), "id").remove("selfcheck").unwrap();
+        assert_eq!(
+            self_check["data-ok"], "false",
+            "{what} altered: {self_check:?}"
+        );
+    }
+}
+
+/// The page carries a Content-Security-Policy that loads nothing by default
+/// and allows its own inline script and style by their SHA-256: the page
+/// works under it (every other browser test reads it with the policy on),
+/// and a script injected into it does not run.
+#[test]
+fn the_page_runs_under_its_content_security_policy() {
+    use base64::Engine;
+    use sha2::Digest;
+    let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
+    let meta = "<meta http-equiv=\"Content-Security-Policy\" content=\"";
+    let at = page.find(meta).expect("a policy") + meta.len();
+    let csp = &page[at..at + page[at..].find('"').unwrap()];
+    assert!(csp.starts_with("default-src 'none';"), "{csp}");
+    let hash = |open: &str, close: &str| {
+        let from = page.rfind(open).unwrap() + open.len();
+        let text = &page[from..from + page[from..].find(close).unwrap()];
+        let digest = sha2::Sha256::digest(text.as_bytes());
+        format!(
+            "'sha256-{}'",
+            base64::engine::general_purpose::STANDARD.encode(digest)
+        )
+    };
+    assert!(
+        csp.contains(&format!("script-src {}", hash("<script>", "</script>"))),
+        "{csp}"
+    );
+    assert!(
+        csp.contains(&format!("style-src {}", hash("<style>", "</style>"))),
+        "{csp}"
+    );
+    let Some(browser) = chromium() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let injected = dir.path().join("injected.html");
+    let script = "<script>document.body.setAttribute(\"data-injected\", \"ran\");</script></body>";
+    std::fs::write(&injected, page.replace("</body>", script)).unwrap();
+    let full = dom(&browser, &injected, "");
+    let d = visible(&full);
+    assert!(
+        !full.contains("data-injected=\"ran\""),
+        "the injected script ran"
+    );
+    assert_eq!(
+        elements(d, "id")["selfcheck"]["data-ok"],
+        "true",
+        "the page's own script ran"
+    );
 }
