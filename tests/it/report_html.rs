@@ -333,6 +333,15 @@ fn with_script(page: &str, script: &str) -> String {
     format!("{}{}", &page[..start], &page[end..]).replace("</body>", script)
 }
 
+/// The DOM of the page `page` (its text) driven by `script` as
+/// [`with_script`] adds it, at `fragment`.
+fn driven(browser: &Path, page: &str, script: &str, fragment: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("driven.html");
+    std::fs::write(&file, with_script(page, script)).unwrap();
+    dom(browser, &file, fragment)
+}
+
 /// A drag in the first cell (tha) from a quarter to three quarters of its
 /// width, as pointer events: tha moves to where the pointer is on the cell's
 /// axis, 15 + 3·(0.75·190 − 6)/178 = 17.3006 (the cell is 190 wide with 6 of
@@ -341,7 +350,6 @@ fn with_script(page: &str, script: &str) -> String {
 #[test]
 fn dragging_a_cell_moves_the_point_and_the_link() {
     let Some(browser) = chromium() else { return };
-    let dir = tempfile::tempdir().unwrap();
     let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
     let drag = r#"<script>
 const svg = document.querySelector("svg.cell");
@@ -353,9 +361,7 @@ ev("pointerup", b.left + 0.75 * b.width);
 document.body.setAttribute("data-hash", location.hash);
 </script>
 </body>"#;
-    let dragged = dir.path().join("dragged.html");
-    std::fs::write(&dragged, with_script(&page, drag)).unwrap();
-    let full = dom(&browser, &dragged, "");
+    let full = driven(&browser, &page, drag, "");
     let d = visible(&full);
     let hash = elements(d, "data-hash").into_keys().next().unwrap();
     let tha: f64 = elements(d, "data-factor")["tha"]["value"].parse().unwrap();
@@ -376,7 +382,6 @@ document.body.setAttribute("data-hash", location.hash);
 #[test]
 fn a_drag_writes_the_link_once_when_it_ends() {
     let Some(browser) = chromium() else { return };
-    let dir = tempfile::tempdir().unwrap();
     let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
     let drag = r#"<script>
 let calls = 0;
@@ -393,9 +398,7 @@ document.body.setAttribute("data-calls", String(calls));
 document.body.setAttribute("data-hash", location.hash);
 </script>
 </body>"#;
-    let dragged = dir.path().join("dragged.html");
-    std::fs::write(&dragged, with_script(&page, drag)).unwrap();
-    let full = dom(&browser, &dragged, "");
+    let full = driven(&browser, &page, drag, "");
     let d = visible(&full);
     let body = elements(d, "data-calls").into_values().next().unwrap();
     assert_eq!(body["data-during"], "0", "no link written during the drag");
@@ -410,7 +413,6 @@ document.body.setAttribute("data-hash", location.hash);
 #[test]
 fn an_empty_box_leaves_the_point_where_it_is() {
     let Some(browser) = chromium() else { return };
-    let dir = tempfile::tempdir().unwrap();
     let page = std::fs::read_to_string(upshift().join("report.html")).unwrap();
     let widened = page.replacen("\"low\":15.0,\"high\":18.0", "\"low\":0.0,\"high\":18.0", 1);
     assert_ne!(widened, page, "tha's range is in the page's data");
@@ -420,9 +422,7 @@ box.value = "";
 box.dispatchEvent(new Event("change"));
 </script>
 </body>"#;
-    let cleared = dir.path().join("cleared.html");
-    std::fs::write(&cleared, with_script(&widened, clear)).unwrap();
-    let full = dom(&browser, &cleared, "tha=16");
+    let full = driven(&browser, &widened, clear, "tha=16");
     let d = visible(&full);
     assert_eq!(elements(d, "data-factor")["tha"]["value"], "16");
     assert!(!d.contains("data-error"), "no message for an empty box");
