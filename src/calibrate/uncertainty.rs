@@ -194,8 +194,11 @@ fn direction(parameters: &[Parameter], ratio: f64, v: &[f64]) -> Direction {
     let meaning = match terms.as_slice() {
         [j] => format!("{} does not change the fit", parameters[*j].key),
         [a, b] if parameters[*a].scale == Scale::Log && parameters[*b].scale == Scale::Log => {
-            // Invariant along v: w·ln θ with w ⊥ v, w = (|v_b|, ∓|v_a|).
-            let (va, vb) = (vector[*a], vector[*b]);
+            // v is in the scaled coordinates u = ln(θ/low)/ln(high/low):
+            // along it ln θ_j moves by v_j·ln(high_j/low_j). The invariant
+            // is w·ln θ with w ⊥ that move, w = (|Δ ln θ_b|, ∓|Δ ln θ_a|).
+            let span = |j: usize| (parameters[j].high / parameters[j].low).ln();
+            let (va, vb) = (vector[*a] * span(*a), vector[*b] * span(*b));
             let power = |x: f64| {
                 if (x - 1.0).abs() < 0.05 {
                     String::new()
@@ -285,5 +288,27 @@ mod tests {
         );
         assert!(u.se[0].is_infinite());
         assert!(u.p_value.is_some());
+    }
+
+    /// The exponents of a named product come from the move in ln θ, not in
+    /// the scaled u: with unequal log ranges (μ over a factor 4, r over a
+    /// factor 100) data that depend on μ·r² only name μ^0.50·r (the same
+    /// product), where the u-space vector alone would give μ^0.15·r.
+    #[test]
+    fn a_products_exponents_hold_with_unequal_log_ranges() {
+        let mut ps = [parameter("mu", Scale::Log), parameter("r", Scale::Log)];
+        (ps[1].low, ps[1].high) = (0.1, 10.0);
+        // ∂r/∂u_j = ∂r/∂ln θ_j · ln(high_j/low_j), ∂r/∂ln θ ∝ (1, 2).
+        let (la, lb) = (4.0f64.ln(), 100.0f64.ln());
+        let jac_u = Mat::<f64>::from_fn(5, 2, |i, j| (1.0 + i as f64) * [la, 2.0 * lb][j]);
+        let u = analyse(&ps, &[1.0, 1.0], &[0.1; 5], &jac_u, true);
+        assert_eq!(u.unidentified.len(), 1);
+        let d = &u.unidentified[0];
+        assert!(
+            d.meaning
+                .starts_with("only the product mu^0.50·r is determined"),
+            "{}",
+            d.meaning
+        );
     }
 }
