@@ -380,6 +380,27 @@ impl Builder {
                 "nothing to fit: give [data] with at least one test, or a [[trace]]",
             ));
         }
+        // n > p: with as many values as parameters (or fewer) the fit can
+        // pass through every one, and nothing is left to estimate σ² or to
+        // say what the data determine.
+        let n: usize = tests
+            .iter()
+            .map(|t| t.measured.iter().flatten().count())
+            .chain(
+                traces
+                    .iter()
+                    .flat_map(|t| t.values.iter().map(|v| v.iter().flatten().count())),
+            )
+            .sum();
+        if n <= parameters.len() {
+            return Err(self.fail(
+                "[data]",
+                format!(
+                    "{n} measured values for {} parameters: a fit needs more values than parameters",
+                    parameters.len()
+                ),
+            ));
+        }
         let problem = CalibrationProblem {
             name: spec.name,
             file: self.file.clone(),

@@ -537,6 +537,12 @@ fn bad_input_exits_2_naming_the_file_and_entry_with_nothing_written() {
             ),
             "unknown variant `logarithmic`, expected `linear` or `log`",
         ),
+        (
+            format!(
+                "name = \"x\"\n{FACTORS}{good_param}[[parameter]]\nkey = \"clutch.pressure_max\"\nlow = 1.0e6\nhigh = 2.0e6\n{data}"
+            ),
+            "[data]: 2 measured values for 2 parameters: a fit needs more values than parameters",
+        ),
     ];
     for (text, want) in cases {
         let cal = d.join("bad.toml");
