@@ -1,9 +1,28 @@
-//! What the command-line tests share: running the binary, reading its
-//! error stream, and killing a sweep mid-run.
+//! What the tests share: running the binary, reading its error stream,
+//! killing a sweep mid-run, and a response against the reference's.
 
 use std::path::Path;
 use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
+
+/// Asserts an f64 lockstep response `x` of model `m` within the f64
+/// reference's tolerance (`budget::reference_tolerance`) of the reference's
+/// `y`.
+pub fn assert_near_reference(
+    m: &shiftsweep::model::Model,
+    r: shiftsweep::metrics::Response,
+    x: f64,
+    y: f64,
+    what: &str,
+) {
+    use shiftsweep::integrate::{Precision, budget};
+    let tol = budget::reference_tolerance(m, r, y, Precision::F64, 0.0);
+    assert!(
+        (x - y).abs() <= tol,
+        "{what}, {}: {x} vs {y} (tolerance {tol:e})",
+        r.name()
+    );
+}
 
 pub fn shiftsweep(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_shiftsweep"))

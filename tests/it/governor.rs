@@ -222,12 +222,7 @@ fn saturating_commands_converge_to_the_reference() {
                     relative = relative.max(workprecision::error(m, *r, x, y));
                 }
                 if dt == 1e-3 {
-                    let tol = budget::reference_tolerance(m, *r, y, Precision::F64, 0.0);
-                    assert!(
-                        (x - y).abs() <= tol,
-                        "run {k}, {}: {x} vs {y} (tolerance {tol:e})",
-                        r.name()
-                    );
+                    crate::common::assert_near_reference(m, *r, x, y, &format!("run {k}"));
                 }
             }
         }

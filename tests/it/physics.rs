@@ -194,12 +194,7 @@ fn lockstep_converges_to_reference() {
                     relative = relative.max(e);
                 }
                 if dt == 1e-3 {
-                    let tol = budget::reference_tolerance(m, *r, y, Precision::F64, 0.0);
-                    assert!(
-                        (x - y).abs() <= tol,
-                        "run {k}, {}: {x} vs {y} (tolerance {tol:e})",
-                        r.name()
-                    );
+                    crate::common::assert_near_reference(m, *r, x, y, &format!("run {k}"));
                 }
             }
         }
