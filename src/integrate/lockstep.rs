@@ -300,8 +300,10 @@ fn run_traced<E: Element>(model: &Model, trace: &mut dyn FnMut(usize, &[f64; sig
     let grid = Grid::of(std::slice::from_ref(model)).expect("one run shares its own grid");
     let mut sched = g.controls(0);
     for k in 0..grid.steps {
+        // The general step, whatever the regime: the same bits as the
+        // step loop's short forms (`dispatch::advance`).
         let flat = g.flat(P::from_f64(k as f64));
-        let signals = g.step(&grid, k, &mut sched, flat);
+        let signals = g.step::<false>(&grid, k, &mut sched, flat);
         trace(k, &signals.map(|s| s.0[0].to_f64()));
     }
     let signals = g.final_sample(&grid);
@@ -564,7 +566,7 @@ mod dispatch {
     /// with their RK4 and Illinois inlined, took 735 of the library's
     /// ~1,000 s.
     macro_rules! build {
-        ($(#[$cfg:meta])* $name:ident $(, $features:literal)?) => {
+        ($(#[$cfg:meta])* $name:ident, short_forms: $short:literal $(, $features:literal)?) => {
             $(#[$cfg])*
             mod $name {
                 use super::super::{ix, illinois, Controls, Element, Grid, Group, Mask, OnPass, P, Regime, Sub};
@@ -576,7 +578,39 @@ mod dispatch {
                     k0: usize,
                     k1: usize,
                 ) {
-                    g.advance(grid, k0, k1)
+                    let mut u = g.controls(k0);
+                    for k in k0..k1 {
+                        // Each kind of step a body of its own, out of line
+                        // (one function holding them all grew past what
+                        // LLVM vectorises, and its rotor went scalar): a
+                        // step flat in every lane, without the controls'
+                        // evaluation and the merges that choose between
+                        // them and the start's, and one whose fuel commands
+                        // are free in every lane, without the governor's
+                        // limits. Same bits as the general step. The
+                        // 16-lane f32 build takes the general step alone:
+                        // its short forms held a gather (`tests/it/codegen.rs`).
+                        let flat = g.flat(P::from_f64(k as f64));
+                        // SAFETY: this module's features, as for the caller.
+                        unsafe {
+                            match ($short && g.free(), flat) {
+                                (true, true) => step::<E, W, true, true>(g, grid, k, &mut u),
+                                (true, false) => step::<E, W, true, false>(g, grid, k, &mut u),
+                                (false, _) => step::<E, W, false, false>(g, grid, k, &mut u),
+                            }
+                        }
+                    }
+                }
+
+                $(#[target_feature(enable = $features)])?
+                #[inline(never)]
+                unsafe fn step<E: Element, const W: usize, const FREE: bool, const FLAT: bool>(
+                    g: &mut Group<E, W>,
+                    grid: &Grid,
+                    k: usize,
+                    u: &mut Controls<E, W>,
+                ) {
+                    g.step::<FREE>(grid, k, u, FLAT);
                 }
 
                 $(#[target_feature(enable = $features)])?
@@ -604,8 +638,8 @@ mod dispatch {
                     r: &Regime<E, W>,
                     u0: &Controls<E, W>,
                 ) -> Sub<E, W> {
-                    let (f1, signals) = g.rhs(u0, y, r);
-                    g.rk4(kf, phi, stop, dt, y, &g.s.carry, r, u0, (&f1, &signals), false)
+                    let (f1, signals) = g.rhs::<false>(u0, y, r);
+                    g.rk4::<false>(kf, phi, stop, dt, y, &g.s.carry, r, u0, (&f1, &signals), false)
                 }
 
                 $(#[target_feature(enable = $features)])?
@@ -622,25 +656,29 @@ mod dispatch {
         };
     }
 
-    build!(baseline);
+    build!(baseline, short_forms: true);
     build!(
         #[cfg(target_arch = "x86_64")]
         avx512_f32,
+        short_forms: false,
         "avx512f,avx512dq,avx512vl,avx2,avx,fma"
     );
     build!(
         #[cfg(target_arch = "x86_64")]
         avx512_f64,
+        short_forms: true,
         "avx512f,avx512dq,avx512vl,avx2,avx,fma"
     );
     build!(
         #[cfg(target_arch = "x86_64")]
         avx2_f32,
+        short_forms: true,
         "avx2,avx,fma"
     );
     build!(
         #[cfg(target_arch = "x86_64")]
         avx2_f64,
+        short_forms: true,
         "avx2,avx,fma"
     );
 }
@@ -938,7 +976,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// (`model::rhs::FuelLimit`). With k_p = k_i = 0 the raw commands are
     /// Fue_k bit for bit (0·x + Fue_k is exact).
     #[inline(always)]
-    fn governor(
+    fn governor<const FREE: bool>(
         &self,
         u: &Controls<E, W>,
         y: &[P<E, W>; ix::N],
@@ -955,6 +993,19 @@ impl<E: Element, const W: usize> Group<E, W> {
             c.ki.mul_add(y[ix::Z], c.kp.mul_add(e, u.fuel1)),
             c.ki.mul_add(y[ix::Z], c.kp.mul_add(e, u.fuel2)),
         ];
+        if FREE {
+            // Both commands free in every lane ([`Group::free`]): the
+            // blends below with their factors at 1 and 0, bit for bit
+            // (raw·1 + 0 = raw, slide·0 + e·1·1 = e), without the terms
+            // that only a clamped or sliding command reads.
+            return Governor {
+                e,
+                raw,
+                command: raw,
+                drift: [zero; 2],
+                z_rate: e,
+            };
+        }
         // Choices between two computed packs are written as blends by 0/1
         // factors (the same bits: x·1 + y·0 = x for finite y): in the
         // 8-lane f64 build LLVM compiled such selects of spilled packs as
@@ -1039,7 +1090,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// MODEL.md §7: the derivatives at (t, y) in the regimes `r`, and the
     /// signals of §9.
     #[inline(always)]
-    fn rhs(
+    fn rhs<const FREE: bool>(
         &self,
         u: &Controls<E, W>,
         y: &[P<E, W>; ix::N],
@@ -1052,7 +1103,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let pl = self.planetary(y, r.owc);
         let engine_torque = y[ix::TE1] + y[ix::TE2];
         let omega_e_rate = (engine_torque - pl.t_in) * c.inv_je;
-        let gov = self.governor(u, y, w, omega_e_rate, r);
+        let gov = self.governor::<FREE>(u, y, w, omega_e_rate, r);
         // Engines: T_cmd,k = Fue_cmd,k·(P_max/Ω_e0)·max(0, p1 + p2 w − p3 w²) for w > 0.
         let shape = (-(c.p3 * w)).mul_add(w, c.p2.mul_add(w, c.p1)).max(zero);
         let full = P::select(w.gt(zero), c.torque_rated * shape, zero);
@@ -1171,7 +1222,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// every stage.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn rk4(
+    fn rk4<const FREE: bool>(
         &self,
         kf: P<E, W>,
         phi: P<E, W>,
@@ -1202,8 +1253,8 @@ impl<E: Element, const W: usize> Group<E, W> {
                 self.controls_at(kf, stop),
             )
         };
-        let (f2, s2) = self.rhs(&u_half, &axpy(y, f1, half), r);
-        let (f3, s3) = self.rhs(&u_half, &axpy(y, &f2, half), r);
+        let (f2, s2) = self.rhs::<FREE>(&u_half, &axpy(y, f1, half), r);
+        let (f3, s3) = self.rhs::<FREE>(&u_half, &axpy(y, &f2, half), r);
         // f1 + 2(f2 + f3) and its energy twin, summed before the last stage
         // (the same operations in the same order as summing at the end, so
         // the same bits) so that f2 and f3 need not live through it.
@@ -1212,7 +1263,7 @@ impl<E: Element, const W: usize> Group<E, W> {
             inner[i] = two.mul_add(f2[i] + f3[i], f1[i]);
         });
         let inner_energy = two.mul_add(slip(&s2) + slip(&s3), slip(signals));
-        let (f4, s4) = self.rhs(&u1, &axpy(y, &f3, h), r);
+        let (f4, s4) = self.rhs::<FREE>(&u1, &axpy(y, &f3, h), r);
         // y ← y + h/6·(f1 + 2f2 + 2f3 + f4), summed with compensation where
         // the precision needs it (Element::COMPENSATED; the carry stays 0 in f64).
         let mut yn = *y;
@@ -1245,7 +1296,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// The guards of the regimes `r` at state y under the controls u (see
     /// [`GUARDS`]).
     #[inline(always)]
-    fn guards(
+    fn guards<const FREE: bool>(
         &self,
         r: &Regime<E, W>,
         y: &[P<E, W>; ix::N],
@@ -1259,7 +1310,20 @@ impl<E: Element, const W: usize> Group<E, W> {
             .mul_add(self.normal(u.pressure), -self.lambda(&pl.q0).abs());
         let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
-        let gov = self.governor(u, y, w, omega_e_rate, r);
+        let gov = self.governor::<FREE>(u, y, w, omega_e_rate, r);
+        let fuel = if FREE {
+            // Guards 3 and 4 of free commands (see `fuel_guard`).
+            let c = &self.c;
+            [
+                (c.fuel_max - gov.raw[0]).min(gov.raw[0]),
+                (c.fuel_max - gov.raw[1]).min(gov.raw[1]),
+            ]
+        } else {
+            [
+                self.fuel_guard(r.fuel[0], gov.raw[0], gov.drift[0], gov.e),
+                self.fuel_guard(r.fuel[1], gov.raw[1], gov.drift[1], gov.e),
+            ]
+        };
         let loaded = r.owc.eq(P::from_f64(OWC_LOADED));
         let separating = r.owc.eq(P::from_f64(OWC_SEPARATING));
         let owc = P::select(
@@ -1271,8 +1335,8 @@ impl<E: Element, const W: usize> Group<E, W> {
             P::select(stuck, hold, r.mode * pl.omega_r2),
             owc,
             P::select(separating, -pl.owc_raw, P::from_f64(1.0)),
-            self.fuel_guard(r.fuel[0], gov.raw[0], gov.drift[0], gov.e),
-            self.fuel_guard(r.fuel[1], gov.raw[1], gov.drift[1], gov.e),
+            fuel[0],
+            fuel[1],
         ]
     }
 
@@ -1309,6 +1373,14 @@ impl<E: Element, const W: usize> Group<E, W> {
         ]
     }
 
+    /// Whether both engines' commands are free in every lane: the step
+    /// then takes the governor's short form ([`Group::governor`]).
+    #[inline(always)]
+    fn free(&self) -> bool {
+        let zero = P::from_f64(0.0);
+        (self.s.fuel[0].eq(zero) & self.s.fuel[1].eq(zero)).all()
+    }
+
     /// Whether step k lies outside both shifts' busy spans in every lane
     /// (`consts::busy`): its controls are those at its start, bit for bit.
     #[inline(always)]
@@ -1325,7 +1397,7 @@ impl<E: Element, const W: usize> Group<E, W> {
     /// entry and at t_(k+1) on return; `flat`: step k is flat in every lane
     /// ([`Group::flat`]). Returns the signals sampled at t_k.
     #[inline(always)]
-    fn step(
+    fn step<const FREE: bool>(
         &mut self,
         grid: &Grid,
         k: usize,
@@ -1342,11 +1414,11 @@ impl<E: Element, const W: usize> Group<E, W> {
         // The first pass, to the lane's kink in this step or the step end.
         let kink_here = self.s.next_kink.eq(kf);
         let stop = P::select(kink_here, self.s.next_kink_frac, one);
-        let (f1, signals) = self.rhs(u0, &y, &r);
-        self.sample(grid, k, &signals);
         let carry = &self.s.carry;
-        let sub = self.rk4(kf, zero, stop, dt, &y, carry, &r, u0, (&f1, &signals), flat);
-        let g1 = self.guards(&r, &sub.y, &sub.u1);
+        let (f1, signals) = self.rhs::<FREE>(u0, &y, &r);
+        let sub = self.rk4::<FREE>(kf, zero, stop, dt, &y, carry, &r, u0, (&f1, &signals), flat);
+        let g1 = self.guards::<FREE>(&r, &sub.y, &sub.u1);
+        self.sample(grid, k, &signals);
         let crossed = Self::crossed(&r, &g1);
         if !(kink_here | any(&crossed)).any() {
             // No switch and no kink in any lane: the step as it stands.
@@ -1413,8 +1485,8 @@ impl<E: Element, const W: usize> Group<E, W> {
                 None => dispatch::pass_rk4(self, kf, phi, stop, dt, &y, &r, &u),
             };
             let strict = Self::strict(&r);
-            let g0 = self.guards(&r, &y, &u);
-            let g1 = self.guards(&r, &sub.y, &sub.u1);
+            let g0 = self.guards::<false>(&r, &y, &u);
+            let g1 = self.guards::<false>(&r, &sub.y, &sub.u1);
             let mut crossed = Self::crossed(&r, &g1);
             // Per guard, written out (see `crossed`): as a loop over the
             // five guards LLVM vectorised it across them, with gathers.
@@ -1449,8 +1521,8 @@ impl<E: Element, const W: usize> Group<E, W> {
                 // The slopes at both ends, again: the start's as the pass's
                 // first stage had it (same inputs, same bits), not carried
                 // through the step loop's fast path.
-                let (f_start, _) = self.rhs(&u, &y, &r);
-                let (f_end, _) = self.rhs(&sub.u1, &sub.y, &r);
+                let (f_start, _) = self.rhs::<false>(&u, &y, &r);
+                let (f_end, _) = self.rhs::<false>(&sub.u1, &sub.y, &r);
                 let h = (stop - phi) * dt;
                 let mut theta = [never; GUARDS];
                 let mut on_pass = OnPass {
@@ -1604,14 +1676,14 @@ impl<E: Element, const W: usize> Group<E, W> {
         // limit, where the right-hand side only has a kink).
         let switched = active & any(&fired);
         if switched.any() {
-            let (_, before) = self.rhs(&end.u1, &end.y, r);
+            let (_, before) = self.rhs::<false>(&end.u1, &end.y, r);
             let after_r = Regime {
                 mode: new_mode,
                 owc,
                 fuel,
                 held: self.held(fuel),
             };
-            let (_, after) = self.rhs(&end.u1, &yn, &after_r);
+            let (_, after) = self.rhs::<false>(&end.u1, &yn, &after_r);
             self.sample_switch(grid, k, at, switched, &before, &after);
         }
 
@@ -1651,7 +1723,7 @@ impl<E: Element, const W: usize> Group<E, W> {
         let pl = self.planetary(y, r.owc);
         let omega_e_rate = (y[ix::TE1] + y[ix::TE2] - pl.t_in) * c.inv_je;
         let w = y[ix::OMEGA_E] * c.inv_speed_rated;
-        let g = self.governor(&end.u1, y, w, omega_e_rate, r);
+        let g = self.governor::<false>(&end.u1, y, w, omega_e_rate, r);
         // Written per engine with its values, not indexed by k: LLVM
         // vectorised the indexed form across the two engines (gathers,
         // `tests/it/codegen.rs`).
@@ -1795,27 +1867,11 @@ impl<E: Element, const W: usize> Group<E, W> {
 
     /// Steps k0..k1.
     #[inline(always)]
-    fn advance(&mut self, grid: &Grid, k0: usize, k1: usize) {
-        let mut u = self.controls(k0);
-        for k in k0..k1 {
-            // A step flat in every lane gets a body of its own: `step`
-            // inlined with `flat` a constant, without the controls'
-            // evaluation and the merges that choose between them and the
-            // start's. Same bits, and faster in both precisions on the AVX2
-            // EPYC (DESIGN.md, performance notes).
-            if self.flat(P::from_f64(k as f64)) {
-                self.step(grid, k, &mut u, true);
-            } else {
-                self.step(grid, k, &mut u, false);
-            }
-        }
-    }
-
     /// The sample at t_end, which no step takes.
     fn final_sample(&mut self, grid: &Grid) -> [P<E, W>; sig::N] {
         let u = self.controls(grid.steps);
         let r = self.regime();
-        let (_, signals) = self.rhs(&u, &self.s.y, &r);
+        let (_, signals) = self.rhs::<false>(&u, &self.s.y, &r);
         self.sample(grid, grid.steps, &signals);
         signals
     }
@@ -1953,7 +2009,7 @@ impl<E: Element, const W: usize> Guard<E, W> for OnPass<'_, E, W> {
         let ut = self
             .group
             .controls_at(self.kf, theta.mul_add(self.span, self.phi));
-        self.group.guards(self.r, &yt, &ut)[self.guard]
+        self.group.guards::<false>(self.r, &yt, &ut)[self.guard]
     }
 }
 
