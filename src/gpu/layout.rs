@@ -56,7 +56,9 @@ fn offset(members: &[Member], name: &str) -> usize {
 /// The layout of one run's state and accumulators for a batch that keeps
 /// `record`: the band accumulators (first, last, max, min) only for the kept
 /// bands, the rate ones (rate, prev) only for the kept rates, each as a slot
-/// list. A WGSL array needs one element, so an empty list has one unused slot.
+/// list; a batch that keeps no band (or no rate) has no such members at all
+/// (a WGSL array needs one element, and an unused slot would cost the
+/// kernel's private state two registers in f64).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StateLayout {
     /// (window, signal) of every band slot.
@@ -70,7 +72,7 @@ impl StateLayout {
     pub fn of(record: &Record) -> StateLayout {
         let (bands, rates) = (record.bands(), record.rates());
         StateLayout {
-            members: Self::layout(bands.len().max(1), rates.len().max(1)),
+            members: Self::layout(bands.len(), rates.len()),
             bands,
             rates,
         }
@@ -86,9 +88,9 @@ impl StateLayout {
         &self.members
     }
 
-    /// The members with `b` band and `r` rate slots.
+    /// The members with `b` band and `r` rate slots (none where 0).
     fn layout(b: usize, r: usize) -> Vec<Member> {
-        vec![
+        let mut m = vec![
             array("y", ix::N),
             array("carry", ix::N),
             scalar("mode"),
@@ -96,12 +98,14 @@ impl StateLayout {
             scalar("fuel1"),
             scalar("fuel2"),
             scalar("kink"),
-            array("first", b),
-            array("last", b),
-            array("max", b),
-            array("min", b),
-            array("rate", r),
-            array("prev", r),
+        ];
+        if b > 0 {
+            m.extend(["first", "last", "max", "min"].map(|n| array(n, b)));
+        }
+        if r > 0 {
+            m.extend(["rate", "prev"].map(|n| array(n, r)));
+        }
+        m.extend([
             array("events", 8),
             array("event_frac", 8),
             array("clutch_energy", 2),
@@ -109,7 +113,8 @@ impl StateLayout {
             scalar("delta_at_down_end"),
             scalar("non_finite"),
             scalar("overspeed"),
-        ]
+        ]);
+        m
     }
 
     /// Elements per run.
@@ -133,10 +138,12 @@ impl StateLayout {
         v[self.offset("fuel1")] = FuelLimit::Free.side();
         v[self.offset("fuel2")] = FuelLimit::Free.side();
         let b = self.bands.len();
-        let max = self.offset("max");
-        v[max..max + b].fill(-EXTREME_START);
-        let min = self.offset("min");
-        v[min..min + b].fill(EXTREME_START);
+        if b > 0 {
+            let max = self.offset("max");
+            v[max..max + b].fill(-EXTREME_START);
+            let min = self.offset("min");
+            v[min..min + b].fill(EXTREME_START);
+        }
         let e = self.offset("events");
         v[e..e + 8].fill(UNSET);
         v[self.offset("mode_at_up_end")] = NOT_SAMPLED;

@@ -100,12 +100,18 @@ pub fn trust(plan: &SweepPlan, fits: &[Fitted], surface: &[Strategy], refined: b
                 let (lo, hi) = f.prediction(&s.x)?.new95?;
                 let (p, y) = (s.predicted(k)?, s.simulated(k)?);
                 (y < lo || y > hi).then(|| {
+                    // Relative to the simulation, or absolute where it is 0
+                    // (a shock the simulated strategy does not have).
+                    let off = if y != 0.0 {
+                        format!("{:+.1} %", 100.0 * (p - y) / y.abs())
+                    } else {
+                        format!("{} absolute", six(p - y))
+                    };
                     format!(
-                        "{} (surface {}, simulated {}, off by {:+.1} %, beyond its ±{})",
+                        "{} (surface {}, simulated {}, off by {off}, beyond its ±{})",
                         k.name(),
                         six(p),
                         six(y),
-                        100.0 * (p - y) / y.abs().max(f64::MIN_POSITIVE),
                         six(0.5 * (hi - lo)),
                     )
                 })

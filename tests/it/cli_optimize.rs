@@ -280,14 +280,14 @@ fn the_simulator_optimum_is_never_worse_than_the_surfaces() {
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    // Ha = ΔΩe/628.3 + ω̇_MR/3.558 + Δτ_f/831 (the sweep file's objective).
+    // Ha = ΔΩe/628.3 + Δω_MR/36.70 + Δτ_f/831 (the sweep file's objective).
     let csv = std::fs::read_to_string(&out).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
     let terms = [
         (col("up.engine_speed.dip"), 628.3),
-        (col("up.rotor_speed.peak_rate"), 3.558),
+        (col("up.rotor_speed.rise"), 36.70),
         (col("up.friction_torque.rise"), 831.0),
     ];
     let values: Vec<f64> = lines
@@ -375,7 +375,7 @@ fn the_pareto_front_trades_one_response_for_the_other() {
     let dir = tempfile::tempdir().unwrap();
     let data = upshift_data(dir.path());
     let spec = root("sweeps/paper-upshift-bbd.toml");
-    let (a, b) = ("up.engine_speed.dip", "up.rotor_speed.peak_rate");
+    let (a, b) = ("up.engine_speed.dip", "up.thrust.overshoot");
     let o = shiftsweep(&[
         "optimize",
         s(&spec),
@@ -529,6 +529,13 @@ fn run_refines_each_optimum_on_the_simulator() {
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("## Refined on the simulator"), "{report}");
+    // La's surface optimum predicts a one-way clutch shock that its
+    // simulation does not have (0): the miss is absolute, never "inf %".
+    assert!(
+        report.contains("simulated 0, off by -14.2521 absolute"),
+        "{report}"
+    );
+    assert!(!report.contains("inf"), "{report}");
     assert!(
         report.lines().any(|l| l.starts_with("| La | ")),
         "La's refined row"

@@ -200,10 +200,9 @@ fn the_paper_sweeps_rank_as_the_seeds_tables() {
             }
         }
     }
-    // The paper's 5–10 %: Hb reaches it; Ha, whose rotor term (the peak
-    // rate after the lock, some 60 % of it) the timing hardly moves, does
-    // not yet (docs/ACCURACY.md), so it is held to improving at all.
-    for (objective, least) in [("Ha", 0.0), ("Hb", 0.05)] {
+    // The paper's 5–10 %: Hb reaches it (8.5 %); Ha comes to 4.998 % at
+    // the box's corner (docs/ACCURACY.md), held here to 4.9 %.
+    for (objective, least) in [("Ha", 0.049), ("Hb", 0.05)] {
         let base = up.value(objective, "baseline", "simulation");
         let refined = up.value(objective, objective, "refined");
         let gain = 1.0 - refined / base;

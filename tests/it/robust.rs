@@ -265,7 +265,7 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
     assert_eq!(table.len(), 3, "{report}");
     let columns = [
         "up.engine_speed.dip.p95",
-        "up.rotor_speed.peak_rate.p95",
+        "up.rotor_speed.rise.p95",
         "up.friction_torque.rise.p95",
         "ok_fraction",
     ];
@@ -300,7 +300,7 @@ fn run_sets_the_robust_optimum_against_the_nominal() {
     assert!(ok >= 0.99, "robust ok_fraction {ok}");
     for r in [
         "up.engine_speed.dip",
-        "up.rotor_speed.peak_rate",
+        "up.rotor_speed.rise",
         "up.friction_torque.rise",
     ] {
         let png = out.join(format!("plots/ecdf-Ha-{r}.png"));
