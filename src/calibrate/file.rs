@@ -76,6 +76,8 @@ struct DataSpec {
     columns: BTreeMap<String, String>,
     #[serde(default)]
     sd: BTreeMap<String, f64>,
+    #[serde(default)]
+    levels: Levels,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -174,6 +176,20 @@ impl Scale {
     }
 }
 
+/// What the fit makes of each measured response's level (`[data] levels`):
+/// `"fitted"` (the default) fits the values as they are; `"free"` gives every
+/// response an offset of its own, estimated with the parameters (in closed
+/// form, the weighted mean of its residuals), so that only the response's
+/// variation over the tests is fitted: for data from another model or rig
+/// whose levels this model is not meant to match.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Levels {
+    #[default]
+    Fitted,
+    Free,
+}
+
 /// An estimated parameter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Parameter {
@@ -270,6 +286,8 @@ pub struct CalibrationProblem {
     pub tests: Vec<Test>,
     pub traces: Vec<Trace>,
     pub settings: Settings,
+    /// `[data] levels`: whether each response's offset is estimated.
+    pub levels: Levels,
 }
 
 impl CalibrationProblem {
@@ -287,6 +305,17 @@ impl CalibrationProblem {
             p.set(&q.key, Value::Number(x))?;
         }
         Ok(p)
+    }
+
+    /// The offsets the fit estimates besides the parameters: one per
+    /// measured response with free levels (`[data] levels = "free"`), else none.
+    pub fn offsets(&self) -> usize {
+        match self.levels {
+            Levels::Fitted => 0,
+            Levels::Free => (0..self.responses.len())
+                .filter(|&j| self.tests.iter().any(|t| t.measured[j].is_some()))
+                .count(),
+        }
     }
 
     /// Whether every residual has a given sd (absolute weights).
@@ -380,27 +409,6 @@ impl Builder {
                 "nothing to fit: give [data] with at least one test, or a [[trace]]",
             ));
         }
-        // n > p: with as many values as parameters (or fewer) the fit can
-        // pass through every one, and nothing is left to estimate σ² or to
-        // say what the data determine.
-        let n: usize = tests
-            .iter()
-            .map(|t| t.measured.iter().flatten().count())
-            .chain(
-                traces
-                    .iter()
-                    .flat_map(|t| t.values.iter().map(|v| v.iter().flatten().count())),
-            )
-            .sum();
-        if n <= parameters.len() {
-            return Err(self.fail(
-                "[data]",
-                format!(
-                    "{n} measured values for {} parameters: a fit needs more values than parameters",
-                    parameters.len()
-                ),
-            ));
-        }
         let problem = CalibrationProblem {
             name: spec.name,
             file: self.file.clone(),
@@ -412,7 +420,39 @@ impl Builder {
             tests,
             traces,
             settings,
+            levels: spec.data.as_ref().map_or(Levels::Fitted, |d| d.levels),
         };
+        // n > p (+ the free levels): with as many values as unknowns (or
+        // fewer) the fit can pass through every one, and nothing is left to
+        // estimate σ² or to say what the data determine.
+        let n: usize = problem
+            .tests
+            .iter()
+            .map(|t| t.measured.iter().flatten().count())
+            .chain(
+                problem
+                    .traces
+                    .iter()
+                    .flat_map(|t| t.values.iter().map(|v| v.iter().flatten().count())),
+            )
+            .sum();
+        let (p, k) = (problem.parameters.len(), problem.offsets());
+        if n <= p + k {
+            let plural =
+                |k: usize, what: &str| format!("{k} {what}{}", if k == 1 { "" } else { "s" });
+            let levels = if k > 0 {
+                format!(" and {}", plural(k, "free level"))
+            } else {
+                String::new()
+            };
+            return Err(self.fail(
+                "[data]",
+                format!(
+                    "{n} measured values for {}{levels}: a fit needs more values than unknowns",
+                    plural(p, "parameter")
+                ),
+            ));
+        }
         let theta = problem.start();
         for t in &problem.tests {
             problem

@@ -213,9 +213,11 @@ pub fn calibrate(
     let uncertainty = uncertainty::analyse(
         &problem.parameters,
         &theta,
+        &sol.u,
         &sol.r,
         &sol.jacobian,
         problem.absolute(),
+        problem.offsets(),
     );
     let (profiles, profile_work) = if profile {
         let se_u: Vec<f64> = problem

@@ -259,6 +259,27 @@ pub fn json(problem: &CalibrationProblem, cal: &Calibration) -> Value {
             })
         })
         .collect();
+    let keys = |j: usize| problem.parameters[j].key.clone();
+    let poorly: Vec<Value> = u
+        .poorly_determined
+        .iter()
+        .map(|d| {
+            json!({
+                "ratio": num(d.ratio),
+                "width95": num(d.width95),
+                "direction": problem.parameters.iter().zip(&d.vector)
+                    .map(|(q, v)| (q.key.clone(), num(*v)))
+                    .collect::<serde_json::Map<_, _>>(),
+                "meaning": d.meaning,
+            })
+        })
+        .collect();
+    let correlated: Vec<Value> = u
+        .correlated
+        .iter()
+        .map(|c| json!({"a": keys(c.a), "b": keys(c.b), "correlation": num(c.r)}))
+        .collect();
+    let at_bound: Vec<String> = u.at_bound.iter().map(|&j| keys(j)).collect();
     let starts: Vec<Value> = cal
         .starts
         .iter()
@@ -278,6 +299,7 @@ pub fn json(problem: &CalibrationProblem, cal: &Calibration) -> Value {
         "cost": num(cal.solution().cost),
         "chi2": num(u.chi2),
         "dof": u.dof,
+        "free_levels": problem.offsets(),
         "absolute_sd": u.absolute,
         "s2": num(u.s2),
         "p_value": u.p_value.map(num),
@@ -285,6 +307,9 @@ pub fn json(problem: &CalibrationProblem, cal: &Calibration) -> Value {
         "starts": starts,
         "singular_values": u.singular.iter().map(|&s| num(s)).collect::<Vec<_>>(),
         "identifiability": identifiability,
+        "poorly_determined": poorly,
+        "correlated": correlated,
+        "at_bound": at_bound,
         "work": {"fit": work(&cal.fit_work), "profiles": work(&cal.profile_work)},
         "device": cal.device,
     })

@@ -4,11 +4,14 @@
 //! values (and σ² is then estimated from the fit, [`super::uncertainty`]).
 //! All tests of all θ of one call go to the backend as one batch; traces are
 //! one-lane lockstep runs of the same algorithm (bit for bit what any lane
-//! of a batch gives), in parallel.
+//! of a batch gives), in parallel. With `[data] levels = "free"` each
+//! response's residuals are taken about their own weighted mean: its level
+//! is an offset fitted with the parameters, and only its variation over the
+//! tests is fitted.
 
 use rayon::prelude::*;
 
-use super::file::CalibrationProblem;
+use super::file::{CalibrationProblem, Levels};
 use crate::backend::{Backend, DeviceError};
 use crate::integrate::{self, Method, Precision};
 use crate::metrics::{Record, Status, grid_time};
@@ -214,13 +217,35 @@ impl<'a> Residuals<'a> {
             .collect())
     }
 
-    /// (simulated − measured)/sd per row.
+    /// (simulated − measured)/sd per row; with free levels
+    /// ([`Levels::Free`]) less each response's offset b_j/sd, b_j the
+    /// minimiser of Σ_i ((s_i − m_i − b_j)/sd_i)² over its rows:
+    /// b_j = Σ (s_i − m_i)/sd_i² / Σ 1/sd_i².
     pub fn weigh(&self, simulated: &[f64]) -> Vec<f64> {
-        simulated
+        let mut r: Vec<f64> = simulated
             .iter()
             .zip(&self.rows)
-            .map(|(s, r)| (s - r.measured) / r.sd)
-            .collect()
+            .map(|(s, row)| (s - row.measured) / row.sd)
+            .collect();
+        if self.problem.levels == Levels::Free {
+            let response = |row: &Row| match row.source {
+                Source::Response { response, .. } => Some(response),
+                Source::Trace { .. } => None,
+            };
+            let mut sums = vec![(0.0, 0.0); self.problem.responses.len()];
+            for (x, row) in r.iter().zip(&self.rows) {
+                if let Some(j) = response(row) {
+                    sums[j].0 += x / row.sd;
+                    sums[j].1 += 1.0 / (row.sd * row.sd);
+                }
+            }
+            for (x, row) in r.iter_mut().zip(&self.rows) {
+                if let Some(j) = response(row) {
+                    *x -= sums[j].0 / sums[j].1 / row.sd;
+                }
+            }
+        }
+        r
     }
 
     /// Per θ, per trace, per signal: the simulated signal at the trace's

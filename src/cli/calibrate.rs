@@ -58,10 +58,11 @@ pub fn run(args: &Args) -> Result<(), Failure> {
         );
     }
     println!(
-        "χ² {} ({} dof); {} not identifiable; fit: {} batches, {} runs, {:.1} s; {}",
+        "χ² {} ({} dof); {} not identifiable, {} poorly determined; fit: {} batches, {} runs, {:.1} s; {}",
         shiftsweep::report::sig(u.chi2, 6),
         u.dof,
         u.unidentified.len(),
+        u.poorly_determined.len() + u.correlated.len() + u.at_bound.len(),
         cal.fit_work.batches,
         cal.fit_work.runs,
         cal.fit_work.wall_s,

@@ -207,6 +207,70 @@ fn recovers_the_truth_from_noise_free_responses_from_starts_20_percent_off() {
     assert_eq!(plan.base.engine_lag, 0.2);
 }
 
+/// Data whose every response sits at another level than this model's (a
+/// constant added per column, as from another rig or the seed's own
+/// model): with `[data] levels = "free"` each response is taken about its
+/// own mean, so the truth fits them exactly (χ² at roundoff) and stays
+/// where the fit starts, and the offsets count against the degrees of
+/// freedom; with the levels fitted the same data put the truth far off.
+/// (From starts 20 % off, the free-levels fit of this problem stalls in
+/// the valley the levels leave, at χ² ≈ 4e-5: the calibration issue's
+/// sloppy case.)
+#[test]
+fn free_levels_fit_only_the_variation_over_the_tests() {
+    let dir = tempfile::tempdir().unwrap();
+    let tests = sweep_at_truth(dir.path(), &TRUTH);
+    let clean = std::fs::read_to_string(&tests).unwrap();
+    let mut lines = clean.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let offset = |name: &str| match name {
+        "up.lock_time" => Some(0.25),
+        "up.clutch_energy" => Some(-5000.0),
+        n if RESPONSES.contains(&n) => Some(120.0),
+        _ => None,
+    };
+    let mut shifted = vec![header.join(",")];
+    for line in lines {
+        let cells: Vec<String> = line
+            .split(',')
+            .zip(&header)
+            .map(|(c, h)| match offset(h) {
+                Some(d) => format!("{:?}", c.parse::<f64>().unwrap() + d),
+                None => c.to_string(),
+            })
+            .collect();
+        shifted.push(cells.join(","));
+    }
+    std::fs::write(&tests, shifted.join("\n") + "\n").unwrap();
+    let fit = |levels: &str| {
+        let text = format!(
+            "name = \"levels\"\n[model]\n{MU_STATIC}{FACTORS}{}[data]\nfile = \"tests.csv\"\nlevels = \"{levels}\"\n[calibrate]\nstarts = 1\nmax_iterations = 2\n",
+            parameters(&TRUTH, 1.0, "log"),
+        );
+        calibrate(dir.path(), &text, &[])
+    };
+    let (json, out) = fit("free");
+    for ((key, truth), (est, _)) in TRUTH.iter().zip(estimates(&json)) {
+        assert!(
+            ((est - truth) / truth).abs() < 1e-6,
+            "{key}: {est} against the truth {truth}"
+        );
+    }
+    let chi2 = json["chi2"].as_f64().unwrap();
+    assert!(chi2 < 1e-20, "χ² {chi2} at the truth");
+    assert_eq!(json["free_levels"], RESPONSES.len());
+    let n = (shifted.len() - 1) * RESPONSES.len();
+    assert_eq!(json["dof"], n - TRUTH.len() - RESPONSES.len());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Levels free"), "{report}");
+
+    let (json, _) = fit("fitted");
+    assert_eq!(json["free_levels"], 0);
+    assert_eq!(json["dof"], n - TRUTH.len());
+    let chi2 = json["chi2"].as_f64().unwrap();
+    assert!(chi2 > 1.0, "χ² {chi2}: the levels should not fit");
+}
+
 /// The GPU backend (f64) recovers what the CPU made: its kernel agrees
 /// with the CPU twin to f64 roundoff, far below the 1e-6 asked.
 #[test]
@@ -541,7 +605,15 @@ fn bad_input_exits_2_naming_the_file_and_entry_with_nothing_written() {
             format!(
                 "name = \"x\"\n{FACTORS}{good_param}[[parameter]]\nkey = \"clutch.pressure_max\"\nlow = 1.0e6\nhigh = 2.0e6\n{data}"
             ),
-            "[data]: 2 measured values for 2 parameters: a fit needs more values than parameters",
+            "[data]: 2 measured values for 2 parameters: a fit needs more values than unknowns",
+        ),
+        (
+            format!("name = \"x\"\n{FACTORS}{good_param}{data}levels = \"loose\"\n"),
+            "unknown variant `loose`, expected `fitted` or `free`",
+        ),
+        (
+            format!("name = \"x\"\n{FACTORS}{good_param}{data}levels = \"free\"\n"),
+            "[data]: 2 measured values for 1 parameter and 1 free level: a fit needs more values than unknowns",
         ),
     ];
     for (text, want) in cases {

@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 
 use crate::calibrate::Calibration;
 use crate::calibrate::file::CalibrationProblem;
+use crate::calibrate::uncertainty::AT_BOUND;
 use crate::report::sig;
 use crate::report::table::table;
 
@@ -43,9 +44,6 @@ pub fn relative_errors(cal: &Calibration) -> Vec<(String, Option<f64>, f64)> {
         .collect()
 }
 
-/// Within this of a bound (in scaled coordinates) an estimate is at it.
-const AT_BOUND: f64 = 1e-4;
-
 fn percent(x: f64) -> String {
     format!("{:.2} %", 100.0 * x)
 }
@@ -66,6 +64,13 @@ pub fn summary(problem: &CalibrationProblem, cal: &Calibration) -> String {
         cal.starts.len(),
         cal.device
     );
+    if problem.offsets() > 0 {
+        let _ = writeln!(
+            md,
+            "Levels free (`[data] levels = \"free\"`): each of the {} measured responses has an offset of its own, fitted with the parameters, so only their variation over the tests is fitted; a fitted value is the simulation less its response's offset.\n",
+            problem.offsets()
+        );
+    }
     let _ = writeln!(
         md,
         "Best start {}: χ² = {} with {} degrees of freedom{}; stopped by {} after {} iterations.\n",
@@ -130,7 +135,11 @@ pub fn parameters(problem: &CalibrationProblem, cal: &Calibration) -> String {
             format!("`{}`", q.key),
             format!("{}{at_bound}", sig(cal.theta[j], 6)),
             sig(u.se[j], 3),
-            format!("[{}, {}]", sig(u.low95[j], 5), sig(u.high95[j], 5)),
+            if u.low95[j].is_finite() {
+                format!("[{}, {}]", sig(u.low95[j], 5), sig(u.high95[j], 5))
+            } else {
+                "—".into()
+            },
             prof.map_or("—".into(), |p| {
                 format!("[{}, {}] ({})", side(p.low95), side(p.high95), p.verdict())
             }),
@@ -168,8 +177,12 @@ pub fn identifiability(problem: &CalibrationProblem, cal: &Calibration) -> Strin
         "Singular values of the scaled Jacobian relative to the largest: {}.\n",
         ratios.join(", ")
     );
-    if u.unidentified.is_empty() {
-        md.push_str("Every direction is determined by the data (σᵢ/σ_max ≥ 1e-4).\n");
+    if u.all_determined() {
+        md.push_str(
+            "Every direction is determined by the data (σᵢ/σ_max ≥ 1e-4, every 95 % region \
+             narrower than a tenth of the scaled box, no pair correlated at 0.99, no estimate \
+             at a bound).\n",
+        );
     }
     for d in &u.unidentified {
         let _ = writeln!(
@@ -177,6 +190,32 @@ pub fn identifiability(problem: &CalibrationProblem, cal: &Calibration) -> Strin
             "- **not identifiable** (σ/σ_max = {}): {}",
             sig(d.ratio, 2),
             d.meaning
+        );
+    }
+    for d in &u.poorly_determined {
+        let _ = writeln!(
+            md,
+            "- **poorly determined** (its 95 % region spans {} of the scaled box; σ/σ_max = {}): {}",
+            sig(d.width95, 2),
+            sig(d.ratio, 2),
+            d.meaning
+        );
+    }
+    for c in &u.correlated {
+        let _ = writeln!(
+            md,
+            "- **poorly determined**: `{}` and `{}` (correlation {}): the data do not tell them apart",
+            problem.parameters[c.a].key,
+            problem.parameters[c.b].key,
+            sig(c.r, 4)
+        );
+    }
+    for &j in &u.at_bound {
+        let _ = writeln!(
+            md,
+            "- **at a bound**: `{}` = {} (no Wald interval: its profile, `--profile`, says what the data allow)",
+            problem.parameters[j].key,
+            sig(cal.theta[j], 6)
         );
     }
     let suspect: Vec<String> = problem
