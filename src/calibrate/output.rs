@@ -246,34 +246,19 @@ pub fn json(problem: &CalibrationProblem, cal: &Calibration) -> Value {
             })
         })
         .collect();
-    let identifiability: Vec<Value> = u
-        .unidentified
-        .iter()
-        .map(|d| {
-            json!({
-                "ratio": num(d.ratio),
-                "direction": problem.parameters.iter().zip(&d.vector)
-                    .map(|(q, v)| (q.key.clone(), num(*v)))
-                    .collect::<serde_json::Map<_, _>>(),
-                "meaning": d.meaning,
-            })
+    let direction = |d: &super::uncertainty::Direction| {
+        json!({
+            "ratio": num(d.ratio),
+            "width95": num(d.width95),
+            "direction": problem.parameters.iter().zip(&d.vector)
+                .map(|(q, v)| (q.key.clone(), num(*v)))
+                .collect::<serde_json::Map<_, _>>(),
+            "meaning": d.meaning,
         })
-        .collect();
+    };
+    let identifiability: Vec<Value> = u.unidentified.iter().map(direction).collect();
+    let poorly: Vec<Value> = u.poorly_determined.iter().map(direction).collect();
     let keys = |j: usize| problem.parameters[j].key.clone();
-    let poorly: Vec<Value> = u
-        .poorly_determined
-        .iter()
-        .map(|d| {
-            json!({
-                "ratio": num(d.ratio),
-                "width95": num(d.width95),
-                "direction": problem.parameters.iter().zip(&d.vector)
-                    .map(|(q, v)| (q.key.clone(), num(*v)))
-                    .collect::<serde_json::Map<_, _>>(),
-                "meaning": d.meaning,
-            })
-        })
-        .collect();
     let correlated: Vec<Value> = u
         .correlated
         .iter()
