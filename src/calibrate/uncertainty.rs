@@ -258,7 +258,10 @@ fn direction(parameters: &[Parameter], ratio: f64, v: &[f64], width95: f64) -> D
         .copied()
         .fold(0.0f64, |m, x| if x.abs() > m.abs() { x } else { m });
     let vector: Vec<f64> = v.iter().map(|x| x / big).collect();
-    let terms: Vec<usize> = (0..v.len()).filter(|&j| vector[j].abs() >= 0.1).collect();
+    // A poorly determined direction is named by its main movers only (a
+    // tenth of a component would turn "k alone" into "k^0.01/μ").
+    let least = if null { 0.1 } else { 0.3 };
+    let terms: Vec<usize> = (0..v.len()).filter(|&j| vector[j].abs() >= least).collect();
     let coordinate = |j: usize| match parameters[j].scale {
         Scale::Log => format!("ln {}", parameters[j].key),
         Scale::Linear => format!("{}/range", parameters[j].key),
